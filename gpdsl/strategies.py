@@ -1,0 +1,215 @@
+"""Hypothesis strategies for well-typed gpdsl programs.
+
+In the style of ``hypothesis.extra.numpy``: each function returns a strategy,
+and they compose. Use them to fuzz your own GP operators::
+
+    from hypothesis import given
+    import gpdsl.strategies as gs
+
+    @given(gs.creatures().flatmap(lambda c: gs.controllers(c).map(lambda k: (c, k))))
+    def test_my_operator_keeps_types(pair):
+        creature, controller = pair
+        ...
+
+Trees are generated under a *size budget* (a depth limit alone explodes) and
+are typed by construction. They shrink well: towards leaves, constants towards
+``0.0`` and ``false``, sensors towards the first part.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from hypothesis import strategies as st
+
+from gpdsl.syntax import ast as A
+from gpdsl.syntax.ast import Type
+from gpdsl.syntax.parser import KEYWORDS
+
+__all__ = [
+    "expressions", "controllers", "sequences", "creatures", "sensor_states",
+    "numbers", "names", "SensorKey",
+]
+
+#: A sensor reading is addressed by (sensor kind, part name), e.g. ("angle", "neck").
+SensorKey = tuple[str, str]
+
+#: Finite floats, biased to values that matter: small integers, halves, signed zeros.
+numbers: st.SearchStrategy[float] = st.one_of(
+    st.integers(-10, 10).map(float),
+    st.sampled_from([0.5, -0.5, -0.0, 1e-300, 1e300, 45.0, 90.0]),
+    st.floats(allow_nan=False, allow_infinity=False),
+)
+
+#: Valid part/declaration names (never a keyword).
+names: st.SearchStrategy[str] = st.from_regex(r"[a-z][a-z0-9_]{0,7}", fullmatch=True).filter(
+    lambda s: s not in KEYWORDS
+)
+
+
+def _sensor_leaves(creature: A.Creature, typ: Type) -> list[A.Sensor]:
+    bones = [p.name for p in creature.parts(A.Bone)]
+    joints = [p.name for p in creature.parts(A.Joint)]
+    if typ is Type.BOOL:
+        return [A.Sensor("contact", (b,)) for b in bones]
+    return [A.Sensor("angle", (j,)) for j in joints] + [
+        A.Sensor("elevation", (b,)) for b in bones
+    ]
+
+
+@st.composite
+def _tree(draw: Any, creature: A.Creature, typ: Type, max_depth: int, max_size: int,
+          sensors: bool) -> A.Expr:
+    budget = [draw(st.integers(1, max_size))]
+    leaves = {t: (_sensor_leaves(creature, t) if sensors else []) for t in Type}
+
+    def leaf(t: Type) -> A.Expr:
+        options = leaves[t]
+        # index 0 (a constant) first, so shrinking ends at constants
+        if options and draw(st.booleans()):
+            return draw(st.sampled_from(options))
+        if t is Type.NUM:
+            return A.Num(draw(numbers))
+        return A.Bool(draw(st.booleans()))
+
+    def node(t: Type, depth: int) -> A.Expr:
+        if depth >= max_depth or budget[0] <= 1 or not draw(st.booleans()):
+            budget[0] -= 1
+            return leaf(t)
+        budget[0] -= 1
+        if t is Type.NUM:
+            kind = draw(st.sampled_from(("unary", "binary", "if")))
+            if kind == "unary":
+                return A.Unary(draw(st.sampled_from(A.UNARY_NUM_OPS)), node(Type.NUM, depth + 1))
+            if kind == "binary":
+                op = draw(st.sampled_from(A.ARITH_OPS))
+                return A.Binary(op, node(Type.NUM, depth + 1), node(Type.NUM, depth + 1))
+            return A.If(node(Type.BOOL, depth + 1), node(Type.NUM, depth + 1),
+                        node(Type.NUM, depth + 1))
+        kind = draw(st.sampled_from(("compare", "logic", "not", "if")))
+        if kind == "compare":
+            op = draw(st.sampled_from(A.COMPARE_OPS))
+            return A.Binary(op, node(Type.NUM, depth + 1), node(Type.NUM, depth + 1))
+        if kind == "logic":
+            op = draw(st.sampled_from(A.LOGIC_OPS))
+            return A.Binary(op, node(Type.BOOL, depth + 1), node(Type.BOOL, depth + 1))
+        if kind == "not":
+            return A.Unary("not", node(Type.BOOL, depth + 1))
+        return A.If(node(Type.BOOL, depth + 1), node(Type.BOOL, depth + 1),
+                    node(Type.BOOL, depth + 1))
+
+    return node(typ, 1)
+
+
+def expressions(creature: A.Creature, type: Type = Type.NUM, *, max_depth: int = 6,
+                max_size: int = 40, sensors: bool = True) -> st.SearchStrategy[A.Expr]:
+    """Well-typed expression trees of ``type`` over ``creature``'s sensors."""
+    return _tree(creature, type, max_depth, max_size, sensors)
+
+
+def controllers(creature: A.Creature, *, name: str = "evolved", max_depth: int = 6,
+                max_size: int = 30) -> st.SearchStrategy[A.Controller]:
+    """Tree controllers: one well-typed tree per active component of ``creature``."""
+    from gpdsl.types import root_type
+
+    parts = creature.active
+    trees = st.tuples(*(
+        expressions(creature, root_type(p), max_depth=max_depth, max_size=max_size)
+        for p in parts
+    ))
+    every = st.none() | st.sampled_from([0.05, 0.1, 0.25])
+    return st.builds(
+        lambda ts, ev: A.Controller(
+            name, creature.name, tuple(A.Assign(p.name, t) for p, t in zip(parts, ts)), ev
+        ),
+        trees, every,
+    )
+
+
+def sequences(creature: A.Creature, *, name: str = "evolved", max_length: int = 40,
+              ) -> st.SearchStrategy[A.Sequence]:
+    """Sequences of op-codes for ``creature``, "nothing" codes included."""
+    table = A.OpTable.of(creature)
+    codes = st.lists(st.integers(0, table.nop + 3), max_size=max_length)
+    every = st.none() | st.sampled_from([0.1, 0.25, 0.5])
+    return st.builds(
+        lambda cs, ev: A.Sequence(name, creature.name, table, tuple(cs), ev), codes, every
+    )
+
+
+@st.composite
+def _creature(draw: Any, name: str | None, max_bones: int) -> A.Creature:
+    cname = name or draw(names)
+    n = draw(st.integers(1, max_bones))
+    pool = iter(draw(st.lists(names, min_size=4 * n + 8, max_size=4 * n + 8, unique=True)))
+    bones: list[A.Bone] = []
+    joints: list[A.Joint] = []
+    coord = st.integers(-200, 200).map(float)
+    for i in range(n):
+        if i == 0:
+            start = (draw(coord), draw(st.integers(10, 100).map(float)))
+        else:
+            # Attach each new bone at the end or start of an earlier one: a tree body.
+            parent = draw(st.sampled_from(bones))
+            where = draw(st.sampled_from(("start", "end")))
+            start = parent.start if where == "start" else parent.end
+        end = start
+        while end == start:
+            end = (start[0] + draw(coord), start[1] + draw(coord) / 4)
+        mass = draw(st.none() | st.sampled_from([0.5, 1.0, 2.0]))
+        bone = A.Bone(next(pool), start, end, mass=mass)
+        if i > 0:
+            joints.append(A.Joint(next(pool), A.Point(parent.name, where),
+                                  A.Point(bone.name, "start"),
+                                  limit=draw(st.none() | st.just((-90.0, 90.0)))))
+        bones.append(bone)
+    points = st.builds(A.Point, st.sampled_from([b.name for b in bones]),
+                       st.sampled_from(("start", "mid", "end")))
+    active: list[A.Part] = []
+    if n >= 2:
+        for _ in range(draw(st.integers(0, 3))):
+            a, b = draw(st.lists(st.sampled_from([x.name for x in bones]), min_size=2,
+                                 max_size=2, unique=True))
+            active.append(A.Spring(next(pool), A.Point(a, "mid"), A.Point(b, "mid"),
+                                   stiffness=draw(st.none() | st.just(300.0))))
+    for _ in range(draw(st.integers(0, 3))):
+        active.append(A.Claw(next(pool), draw(points)))
+    if joints:
+        for _ in range(draw(st.integers(0, 2))):
+            active.append(A.AngularSpring(next(pool), draw(st.sampled_from(joints)).name,
+                                          angles=draw(st.none() | st.just((-30.0, 0.0, 30.0)))))
+        for _ in range(draw(st.integers(0, 2))):
+            active.append(A.Motor(next(pool), draw(st.sampled_from(joints)).name))
+    settings = [A.Setting(k, v) for k, v in (("floor_friction", 0.9),) if draw(st.booleans())]
+    body: list[A.Part] = [*bones, *joints, *draw(st.permutations(active)), *settings]
+    return A.Creature(cname, tuple(body))
+
+
+def creatures(*, name: str | None = None, max_bones: int = 5) -> st.SearchStrategy[A.Creature]:
+    """Valid creatures: a tree of jointed bones with springs, claws, angular springs
+    and motors. Every generated creature passes the type checker."""
+    return _creature(name, max_bones)
+
+
+#: Num sensor readings, extremes and non-finite values included.
+extreme_floats: st.SearchStrategy[float] = st.one_of(
+    st.floats(),  # includes nan and +-inf
+    st.sampled_from([float("inf"), float("-inf"), float("nan"), 1e308, -1e308, 0.0, -0.0,
+                     5e-324, 709.0, 710.0, -745.0]),
+    st.floats(-360.0, 360.0),
+)
+
+
+def sensor_states(creature: A.Creature, *, finite: bool = False
+                  ) -> st.SearchStrategy[dict[SensorKey, float | bool]]:
+    """A reading for every sensor of ``creature``: ``("contact", bone)`` is a bool,
+    ``("angle", joint)`` and ``("elevation", bone)`` are floats (by default also
+    +-inf, NaN and +-1e308, which a total semantics must survive)."""
+    num = st.floats(-1e6, 1e6) if finite else extreme_floats
+    fields: dict[SensorKey, st.SearchStrategy[Any]] = {}
+    for b in creature.parts(A.Bone):
+        fields[("contact", b.name)] = st.booleans()
+        fields[("elevation", b.name)] = num
+    for j in creature.parts(A.Joint):
+        fields[("angle", j.name)] = num
+    return st.fixed_dictionaries(fields)

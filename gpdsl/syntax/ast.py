@@ -1,0 +1,713 @@
+"""The typed AST of gpdsl programs.
+
+Two halves, as in the seed chapter:
+
+* **Expression trees** (:class:`Expr` and its subclasses): the genotype of a tree
+  controller. Nodes are immutable, know their :class:`Type` and their children,
+  and compare and hash structurally. Every pass over them (equality, hashing,
+  ``repr``, :func:`walk`, :func:`fold`) uses an explicit stack, so trees tens of
+  thousands of levels deep work. A *path* (a tuple of child indices) addresses
+  any node, and so any edge: the GA operators cut and graft along paths.
+* **Declarations** (:class:`Creature`, :class:`Controller`, :class:`Sequence`):
+  shallow frozen dataclasses. A :class:`Sequence` is its list of integer
+  op-codes, numbered as in the chapter's Figure 6.1 (see :class:`OpTable`).
+
+Source positions and comments never take part in equality or hashing.
+
+Canonical constants: a negative number is one :class:`Num` with a negative
+value (``-1.5`` parses to ``Num(-1.5)``, not to a negation of ``1.5``); a negation
+of a literal is written ``-(1.5)``. Constants are always finite.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, TypeVar, Union
+
+from gpdsl.errors import Pos
+
+__all__ = [
+    "Type", "Expr", "Num", "Bool", "Sensor", "Unary", "Binary", "If",
+    "UNARY_NUM_OPS", "UNARY_BOOL_OPS", "ARITH_OPS", "COMPARE_OPS", "LOGIC_OPS",
+    "BINARY_FAMILIES", "SENSORS", "SENSOR_TYPES", "SENSOR_ARGS",
+    "Point", "Bone", "Joint", "Spring", "Claw", "AngularSpring", "Motor", "Setting",
+    "Part", "ActivePart", "Creature", "Assign", "Controller", "Sequence", "OpTable",
+    "Command", "Module", "Decl", "SETTINGS", "STATES",
+    "walk", "fold", "get", "replace", "size", "depth", "dump", "Path",
+]
+
+Path = tuple[int, ...]
+
+
+class Type(enum.Enum):
+    """The two types of the expression language."""
+
+    NUM = "Num"
+    BOOL = "Bool"
+
+    def __repr__(self) -> str:
+        return f"Type.{self.name}"
+
+
+# --- operator families (the seed's Figure 6.2) -------------------------------
+
+UNARY_NUM_OPS: tuple[str, ...] = ("-", "sin", "cos", "sqrt", "log", "exp")
+UNARY_BOOL_OPS: tuple[str, ...] = ("not",)
+ARITH_OPS: tuple[str, ...] = ("+", "-", "*", "/", "**")
+COMPARE_OPS: tuple[str, ...] = (">", ">=", "<", "<=")
+LOGIC_OPS: tuple[str, ...] = ("and", "or", "xor")
+#: Mutation changes a binary operator only within its family.
+BINARY_FAMILIES: tuple[tuple[str, ...], ...] = (ARITH_OPS, COMPARE_OPS, LOGIC_OPS)
+
+_UNARY_SIG: dict[str, tuple[Type, Type]] = {
+    **{op: (Type.NUM, Type.NUM) for op in UNARY_NUM_OPS},
+    "not": (Type.BOOL, Type.BOOL),
+}
+#: op -> (operand type, result type)
+_BINARY_SIG: dict[str, tuple[Type, Type]] = {
+    **{op: (Type.NUM, Type.NUM) for op in ARITH_OPS},
+    **{op: (Type.NUM, Type.BOOL) for op in COMPARE_OPS},
+    **{op: (Type.BOOL, Type.BOOL) for op in LOGIC_OPS},
+}
+
+# --- sensors (the seed's Figure 6.3) ------------------------------------------
+
+SENSORS: tuple[str, ...] = ("contact", "angle", "elevation", "azimuth")
+SENSOR_TYPES: dict[str, Type] = {
+    "contact": Type.BOOL,
+    "angle": Type.NUM,
+    "elevation": Type.NUM,
+    "azimuth": Type.NUM,
+}
+#: The kind of part each argument of a sensor names.
+SENSOR_ARGS: dict[str, tuple[str, ...]] = {
+    "contact": ("bone",),
+    "angle": ("joint",),
+    "elevation": ("bone",),
+    "azimuth": ("bone", "bone"),
+}
+
+
+class Expr:
+    """Base of all expression-tree nodes.
+
+    Subclasses are frozen slotted dataclasses. ``children`` lists the subtrees
+    in a fixed order (the order of path indices); :meth:`with_children` rebuilds
+    the node around new subtrees.
+    """
+
+    __slots__ = ()
+    _hash: int | None
+    pos: Pos | None
+
+    @property
+    def type(self) -> Type:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    @property
+    def children(self) -> tuple[Expr, ...]:
+        return ()
+
+    def with_children(self, children: tuple[Expr, ...]) -> Expr:
+        assert not children
+        return self
+
+    def _label(self) -> tuple[Any, ...]:
+        """Everything but the children that equality looks at."""
+        raise NotImplementedError  # pragma: no cover - overridden
+
+    # Structural equality and hashing, iterative so deep trees work.
+    def __eq__(self, other: object) -> bool:
+        if self is other:
+            return True
+        if not isinstance(other, Expr):
+            return NotImplemented
+        stack: list[tuple[Expr, Expr]] = [(self, other)]
+        while stack:
+            a, b = stack.pop()
+            if a is b:
+                continue
+            if type(a) is not type(b):
+                return False
+            ha, hb = a._hash, b._hash
+            if ha is not None and hb is not None and ha != hb:
+                return False
+            if a._label() != b._label():
+                return False
+            stack.extend(zip(a.children, b.children))
+        return True
+
+    def __ne__(self, other: object) -> bool:
+        eq = self.__eq__(other)
+        return eq if eq is NotImplemented else not eq
+
+    def __hash__(self) -> int:
+        h = self._hash
+        if h is not None:
+            return h
+        # Post-order over the nodes whose hash is not cached yet.
+        stack: list[tuple[Expr, bool]] = [(self, False)]
+        while stack:
+            node, ready = stack.pop()
+            if node._hash is not None:
+                continue
+            kids = node.children
+            if ready or not kids:
+                value = hash((node._label(), *(k._hash for k in kids)))
+                object.__setattr__(node, "_hash", value)
+            else:
+                stack.append((node, True))
+                stack.extend((k, False) for k in kids if k._hash is None)
+        assert self._hash is not None
+        return self._hash
+
+    def __repr__(self) -> str:
+        return dump(self)
+
+
+def _num_label(value: float) -> tuple[str, float, float]:
+    # copysign tells -0.0 from 0.0, which == does not.
+    return ("Num", value, math.copysign(1.0, value))
+
+
+@dataclass(frozen=True, slots=True, eq=False, repr=False)
+class Num(Expr):
+    """A number constant (always finite)."""
+
+    value: float
+    pos: Pos | None = field(default=None, compare=False)
+    _hash: int | None = field(default=None, init=False, compare=False)
+
+    @property
+    def type(self) -> Type:
+        return Type.NUM
+
+    def _label(self) -> tuple[Any, ...]:
+        return _num_label(self.value)
+
+
+@dataclass(frozen=True, slots=True, eq=False, repr=False)
+class Bool(Expr):
+    """``true`` or ``false``."""
+
+    value: bool
+    pos: Pos | None = field(default=None, compare=False)
+    _hash: int | None = field(default=None, init=False, compare=False)
+
+    @property
+    def type(self) -> Type:
+        return Type.BOOL
+
+    def _label(self) -> tuple[Any, ...]:
+        return ("Bool", self.value)
+
+
+@dataclass(frozen=True, slots=True, eq=False, repr=False)
+class Sensor(Expr):
+    """A variable terminal: ``contact(bone)``, ``angle(joint)``, ``elevation(bone)``,
+    ``azimuth(bone, bone)``. ``args`` are part names, resolved by the checker."""
+
+    kind: str
+    args: tuple[str, ...]
+    pos: Pos | None = field(default=None, compare=False)
+    _hash: int | None = field(default=None, init=False, compare=False)
+
+    @property
+    def type(self) -> Type:
+        return SENSOR_TYPES[self.kind]
+
+    def _label(self) -> tuple[Any, ...]:
+        return ("Sensor", self.kind, self.args)
+
+
+@dataclass(frozen=True, slots=True, eq=False, repr=False)
+class Unary(Expr):
+    """``not x``, ``-x`` or a math function ``sin cos sqrt log exp``."""
+
+    op: str
+    operand: Expr
+    pos: Pos | None = field(default=None, compare=False)
+    _hash: int | None = field(default=None, init=False, compare=False)
+
+    @property
+    def type(self) -> Type:
+        return _UNARY_SIG[self.op][1]
+
+    @property
+    def operand_type(self) -> Type:
+        return _UNARY_SIG[self.op][0]
+
+    @property
+    def children(self) -> tuple[Expr, ...]:
+        return (self.operand,)
+
+    def with_children(self, children: tuple[Expr, ...]) -> Expr:
+        (operand,) = children
+        return Unary(self.op, operand, self.pos)
+
+    def _label(self) -> tuple[Any, ...]:
+        return ("Unary", self.op)
+
+
+@dataclass(frozen=True, slots=True, eq=False, repr=False)
+class Binary(Expr):
+    """A comparator, a logical operator or a math operator with two operands."""
+
+    op: str
+    left: Expr
+    right: Expr
+    pos: Pos | None = field(default=None, compare=False)
+    _hash: int | None = field(default=None, init=False, compare=False)
+
+    @property
+    def type(self) -> Type:
+        return _BINARY_SIG[self.op][1]
+
+    @property
+    def operand_type(self) -> Type:
+        return _BINARY_SIG[self.op][0]
+
+    @property
+    def family(self) -> tuple[str, ...]:
+        for fam in BINARY_FAMILIES:
+            if self.op in fam:
+                return fam
+        raise KeyError(self.op)  # pragma: no cover - constructor ops are known
+
+    @property
+    def children(self) -> tuple[Expr, ...]:
+        return (self.left, self.right)
+
+    def with_children(self, children: tuple[Expr, ...]) -> Expr:
+        left, right = children
+        return Binary(self.op, left, right, self.pos)
+
+    def _label(self) -> tuple[Any, ...]:
+        return ("Binary", self.op)
+
+
+@dataclass(frozen=True, slots=True, eq=False, repr=False)
+class If(Expr):
+    """``if cond then a else b``: Boolean-if when the branches are Bool,
+    arithmetic-if when they are Num. Only the taken branch is evaluated."""
+
+    cond: Expr
+    then: Expr
+    orelse: Expr
+    pos: Pos | None = field(default=None, compare=False)
+    _hash: int | None = field(default=None, init=False, compare=False)
+
+    @property
+    def type(self) -> Type:
+        return self.then.type
+
+    @property
+    def children(self) -> tuple[Expr, ...]:
+        return (self.cond, self.then, self.orelse)
+
+    def with_children(self, children: tuple[Expr, ...]) -> Expr:
+        cond, then, orelse = children
+        return If(cond, then, orelse, self.pos)
+
+    def _label(self) -> tuple[Any, ...]:
+        return ("If",)
+
+
+# --- passes over trees ----------------------------------------------------------
+
+T = TypeVar("T")
+
+
+def walk(tree: Expr) -> Iterator[tuple[Path, Expr]]:
+    """Every ``(path, node)`` of ``tree`` in pre-order (root first, path ``()``)."""
+    stack: list[tuple[Path, Expr]] = [((), tree)]
+    while stack:
+        path, node = stack.pop()
+        yield path, node
+        kids = node.children
+        for i in range(len(kids) - 1, -1, -1):
+            stack.append(((*path, i), kids[i]))
+
+
+def fold(tree: Expr, fn: Callable[[Expr, list[T]], T]) -> T:
+    """Bottom-up fold: ``fn(node, [results of its children])``, without recursion."""
+    results: list[T] = []
+    stack: list[tuple[Expr, bool]] = [(tree, False)]
+    while stack:
+        node, ready = stack.pop()
+        kids = node.children
+        if ready or not kids:
+            n = len(kids)
+            if n:
+                args = results[-n:]
+                del results[-n:]
+            else:
+                args = []
+            results.append(fn(node, args))
+        else:
+            stack.append((node, True))
+            for k in reversed(kids):
+                stack.append((k, False))
+    return results[0]
+
+
+def get(tree: Expr, path: Path) -> Expr:
+    """The subtree at ``path``."""
+    node = tree
+    for i in path:
+        node = node.children[i]
+    return node
+
+
+def replace(tree: Expr, path: Path, new: Expr) -> Expr:
+    """A copy of ``tree`` with the subtree at ``path`` replaced by ``new``.
+
+    Only the nodes along the path are rebuilt; the rest is shared.
+    """
+    spine = [tree]
+    for i in path:
+        spine.append(spine[-1].children[i])
+    node = new
+    for parent, i in zip(reversed(spine[:-1]), reversed(path)):
+        kids = list(parent.children)
+        kids[i] = node
+        node = parent.with_children(tuple(kids))
+    return node
+
+
+def size(tree: Expr) -> int:
+    """Number of nodes."""
+    count = 0
+    stack = [tree]
+    while stack:
+        node = stack.pop()
+        count += 1
+        stack.extend(node.children)
+    return count
+
+
+def depth(tree: Expr) -> int:
+    """Length of the longest root-to-leaf path, counted in nodes (a leaf has depth 1)."""
+    best = 0
+    stack: list[tuple[Expr, int]] = [(tree, 1)]
+    while stack:
+        node, d = stack.pop()
+        if d > best:
+            best = d
+        for k in node.children:
+            stack.append((k, d + 1))
+    return best
+
+
+def _dump_leaf(node: Expr) -> str:
+    if isinstance(node, Num):
+        return f"Num({node.value!r})"
+    if isinstance(node, Bool):
+        return f"Bool({node.value!r})"
+    if isinstance(node, Sensor):
+        return f"Sensor({node.kind!r}, {node.args!r})"
+    return type(node).__name__ + "()"
+
+
+def dump(tree: Expr) -> str:
+    """An unambiguous constructor-style string of ``tree`` (``repr`` of floats, so
+    ``-0.0`` and ``0.0`` differ). Iterative."""
+
+    def step(node: Expr, kids: list[str]) -> str:
+        if isinstance(node, Unary):
+            return f"Unary({node.op!r}, {kids[0]})"
+        if isinstance(node, Binary):
+            return f"Binary({node.op!r}, {kids[0]}, {kids[1]})"
+        if isinstance(node, If):
+            return f"If({kids[0]}, {kids[1]}, {kids[2]})"
+        return _dump_leaf(node)
+
+    return fold(tree, step)
+
+
+# --- creatures -------------------------------------------------------------------
+
+#: The states of each kind of active component, in op-code order (Figure 6.1).
+STATES: dict[str, tuple[str, ...]] = {
+    "spring": ("contract", "relax", "stretch"),
+    "claw": ("grip", "release"),
+    "angular": ("contract", "relax", "stretch"),
+    "motor": ("reverse", "off", "forward"),
+}
+
+#: World settings a creature may declare, with their defaults (centimetre units).
+SETTINGS: dict[str, float] = {
+    "gravity": -981.0,  # cm/s^2, downwards
+    "floor_friction": 1.0,  # friction of the floor (bones have their own)
+    "duration": 10.0,  # seconds an evaluation lasts
+}
+
+
+@dataclass(frozen=True, slots=True)
+class Point:
+    """A named point of a bone: ``head.start``, ``head.mid`` or ``head.end``."""
+
+    bone: str
+    where: str  # "start" | "mid" | "end"
+    pos: Pos | None = field(default=None, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class _Stmt:
+    """Comments around a statement survive formatting; they never count in equality."""
+
+    pos: Pos | None = field(default=None, compare=False, repr=False, kw_only=True)
+    leading: tuple[str, ...] = field(default=(), compare=False, repr=False, kw_only=True)
+    trailing: str | None = field(default=None, compare=False, repr=False, kw_only=True)
+
+
+@dataclass(frozen=True, slots=True)
+class Bone(_Stmt):
+    """A rigid segment from ``start`` to ``end``; unset options take defaults."""
+
+    name: str
+    start: tuple[float, float]
+    end: tuple[float, float]
+    mass: float | None = None
+    radius: float | None = None
+    friction: float | None = None
+    kind: ClassVar[str] = "bone"
+
+
+@dataclass(frozen=True, slots=True)
+class Joint(_Stmt):
+    """A pivot between two bones at a point they share; ``limit`` in degrees."""
+
+    name: str
+    a: Point
+    b: Point
+    limit: tuple[float, float] | None = None
+    kind: ClassVar[str] = "joint"
+
+
+@dataclass(frozen=True, slots=True)
+class Spring(_Stmt):
+    """A damped spring between two bone points; three states set its rest length
+    to ``lengths`` = (contracted, relaxed, stretched)."""
+
+    name: str
+    a: Point
+    b: Point
+    stiffness: float | None = None
+    damping: float | None = None
+    lengths: tuple[float, float, float] | None = None
+    kind: ClassVar[str] = "spring"
+
+
+@dataclass(frozen=True, slots=True)
+class Claw(_Stmt):
+    """A claw at a bone point: GRIPPING holds the point to the floor, RELEASED lets go."""
+
+    name: str
+    at: Point
+    kind: ClassVar[str] = "claw"
+
+
+@dataclass(frozen=True, slots=True)
+class AngularSpring(_Stmt):
+    """A damped rotary spring across a joint; three states set its rest angle
+    to ``angles`` = (contracted, relaxed, stretched), degrees."""
+
+    name: str
+    joint: str
+    angles: tuple[float, float, float] | None = None
+    stiffness: float | None = None
+    damping: float | None = None
+    kind: ClassVar[str] = "angular"
+
+
+@dataclass(frozen=True, slots=True)
+class Motor(_Stmt):
+    """A motor across a joint: reverse, off or forward at ``speed`` (degrees/s),
+    with at most ``torque``."""
+
+    name: str
+    joint: str
+    speed: float | None = None
+    torque: float | None = None
+    kind: ClassVar[str] = "motor"
+
+
+@dataclass(frozen=True, slots=True)
+class Setting(_Stmt):
+    """A world setting of the creature: ``gravity``, ``floor_friction`` (written
+    ``floor friction``) or ``duration``."""
+
+    key: str
+    value: float
+    kind: ClassVar[str] = "setting"
+
+
+Part = Union[Bone, Joint, Spring, Claw, AngularSpring, Motor, Setting]
+ActivePart = Union[Spring, Claw, AngularSpring, Motor]
+
+
+@dataclass(frozen=True, slots=True)
+class _Decl(_Stmt):
+    header: str | None = field(default=None, compare=False, repr=False, kw_only=True)
+    closing: tuple[str, ...] = field(default=(), compare=False, repr=False, kw_only=True)
+
+
+@dataclass(frozen=True, slots=True)
+class Creature(_Decl):
+    """A body: bones, joints, active components and world settings, in source order."""
+
+    name: str
+    body: tuple[Part, ...]
+
+    def parts(self, kind: type[T]) -> tuple[T, ...]:
+        return tuple(p for p in self.body if isinstance(p, kind))
+
+    @property
+    def active(self) -> tuple[ActivePart, ...]:
+        """Active components in op-code order: springs, claws, angular springs, motors."""
+        return (
+            *self.parts(Spring), *self.parts(Claw),
+            *self.parts(AngularSpring), *self.parts(Motor),
+        )
+
+    def setting(self, key: str) -> float:
+        for p in self.body:
+            if isinstance(p, Setting) and p.key == key:
+                return p.value
+        return SETTINGS[key]
+
+    def opcodes(self) -> OpTable:
+        return OpTable.of(self)
+
+
+@dataclass(frozen=True, slots=True)
+class Assign(_Stmt):
+    """``component = expression``: one tree of a tree controller."""
+
+    target: str
+    expr: Expr
+
+
+@dataclass(frozen=True, slots=True)
+class Controller(_Decl):
+    """Expression trees, one per active component of ``creature``. ``every`` is the
+    control period in seconds (``None``: every physics step)."""
+
+    name: str
+    creature: str
+    assigns: tuple[Assign, ...]
+    every: float | None = None
+
+    def tree(self, component: str) -> Expr:
+        for a in self.assigns:
+            if a.target == component:
+                return a.expr
+        raise KeyError(component)
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    """What one op-code does: set ``component`` to ``state``."""
+
+    component: str
+    kind: str
+    state: str  # a name from STATES[kind]
+    index: int  # position of state within STATES[kind]
+
+    def __str__(self) -> str:
+        return f"{self.component}.{self.state}"
+
+
+@dataclass(frozen=True, slots=True)
+class OpTable:
+    """The valid op-codes of a creature (Figure 6.1): springs in declaration order,
+    three codes each, then claws (two each), angular springs and motors (three each).
+
+    Op-codes are 0-based here: code ``k`` is the figure's command ``k + 1``. Every
+    integer outside ``range(len(table))`` is the "nothing" op-code; its canonical
+    value is :attr:`nop` ``== len(table)``.
+    """
+
+    commands: tuple[Command, ...]
+
+    @classmethod
+    def of(cls, creature: Creature) -> OpTable:
+        cmds = []
+        for part in creature.active:
+            for i, state in enumerate(STATES[part.kind]):
+                cmds.append(Command(part.name, part.kind, state, i))
+        return cls(tuple(cmds))
+
+    def __len__(self) -> int:
+        return len(self.commands)
+
+    @property
+    def nop(self) -> int:
+        return len(self.commands)
+
+    def canonical(self, code: int) -> int:
+        return code if 0 <= code < len(self.commands) else len(self.commands)
+
+    def code(self, component: str, state: str) -> int | None:
+        for i, c in enumerate(self.commands):
+            if c.component == component and c.state == state:
+                return i
+        return None
+
+    def name(self, code: int) -> str:
+        return str(self.commands[code]) if 0 <= code < len(self.commands) else "nop"
+
+
+@dataclass(frozen=True, slots=True)
+class Sequence(_Decl):
+    """A sequence of commands: op-codes played one per tick of ``every`` seconds,
+    looping. Invalid codes are stored as the canonical ``table.nop``."""
+
+    name: str
+    creature: str
+    table: OpTable = field(compare=False, repr=False)
+    codes: tuple[int, ...] = ()
+    every: float | None = None
+
+    def __post_init__(self) -> None:
+        canon = self.table.canonical
+        codes = tuple(canon(int(c)) for c in self.codes)
+        if codes != self.codes:
+            object.__setattr__(self, "codes", codes)
+
+
+Decl = Union[Creature, Controller, Sequence]
+
+
+@dataclass(frozen=True, slots=True)
+class Module:
+    """A parsed file: its declarations in source order."""
+
+    decls: tuple[Decl, ...]
+    filename: str = field(default="<string>", compare=False, repr=False)
+    source: str | None = field(default=None, compare=False, repr=False)
+    closing: tuple[str, ...] = field(default=(), compare=False, repr=False)
+
+    def creature(self, name: str) -> Creature | None:
+        for d in self.decls:
+            if isinstance(d, Creature) and d.name == name:
+                return d
+        return None
+
+    def find(self, name: str) -> Decl | None:
+        for d in self.decls:
+            if d.name == name:
+                return d
+        return None
+
+    @property
+    def creatures(self) -> tuple[Creature, ...]:
+        return tuple(d for d in self.decls if isinstance(d, Creature))
+
+    @property
+    def controllers(self) -> tuple[Controller | Sequence, ...]:
+        return tuple(d for d in self.decls if isinstance(d, (Controller, Sequence)))

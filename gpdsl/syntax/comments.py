@@ -1,0 +1,139 @@
+"""Keep hand-written comments with the statements they annotate.
+
+gpdsl has no string literals, so every ``#`` starts a comment and a regular
+expression finds them all. Each comment is attached to a node by line:
+
+* an end-of-line comment goes with the statement (or declaration) that ends on
+  its line, or with the declaration whose header ``{`` is on its line;
+* a whole-line comment goes with the next statement in the same block, or, when
+  nothing follows in the block, before the block's closing ``}``; before a
+  declaration it goes with that declaration, after the last one with the file;
+* a comment inside a multi-line expression moves to its statement.
+
+Comments are kept in fields that take no part in equality.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from typing import Any
+
+from gpdsl.syntax import ast as A
+
+__all__ = ["attach_comments", "find_comments"]
+
+_COMMENT = re.compile(r"#[^\n]*")
+
+
+def find_comments(text: str) -> list[tuple[int, int, bool, str]]:
+    """``(line, column, is_end_of_line, text)`` of every comment, in order."""
+    out = []
+    line = 1
+    last = 0
+    line_start = 0
+    for m in _COMMENT.finditer(text):
+        start = m.start()
+        nl = text.count("\n", last, start)
+        if nl:
+            line += nl
+            line_start = text.rfind("\n", 0, start) + 1
+        last = start
+        before = text[line_start:start]
+        out.append((line, start - line_start + 1, bool(before.strip()), m.group().rstrip()))
+    return out
+
+
+def _span(node: Any) -> tuple[int, int, int]:
+    pos = node.pos
+    if pos is None:
+        return (0, 0, 0)
+    return (pos.line, pos.end_line or pos.line, pos.end_column or 0)
+
+
+class _Slots:
+    """Mutable comment lists for one node while attaching."""
+
+    def __init__(self) -> None:
+        self.leading: list[str] = []
+        self.trailing: str | None = None
+        self.header: str | None = None
+        self.closing: list[str] = []
+
+
+def _statements(decl: A.Decl) -> tuple[Any, ...]:
+    if isinstance(decl, A.Creature):
+        return decl.body
+    if isinstance(decl, A.Controller):
+        return decl.assigns
+    return ()
+
+
+def attach_comments(module: A.Module, text: str) -> A.Module:
+    comments = find_comments(text)
+    if not comments:
+        return module
+    decls = module.decls
+    dslots = [_Slots() for _ in decls]
+    sslots = [[_Slots() for _ in _statements(d)] for d in decls]
+    closing: list[str] = []
+    for line, col, eol, body in comments:
+        placed = False
+        for di, decl in enumerate(decls):
+            d_start, d_end, d_end_col = _span(decl)
+            if not (d_start <= line <= d_end):
+                continue
+            if line == d_end and col >= d_end_col and eol:
+                dslots[di].trailing = body
+                placed = True
+                break
+            stmts = _statements(decl)
+            if eol and line == d_start and dslots[di].header is None and not any(
+                _span(st)[1] == line for st in stmts
+            ):
+                dslots[di].header = body
+                placed = True
+                break
+            for si, st in enumerate(stmts):
+                s_start, s_end, _ = _span(st)
+                if eol and s_end == line:
+                    sslots[di][si].trailing = body
+                    placed = True
+                elif s_start <= line <= s_end or s_start > line:
+                    # Inside a multi-line statement, or just before one.
+                    sslots[di][si].leading.append(body)
+                    placed = True
+                if placed:
+                    break
+            if not placed:
+                dslots[di].closing.append(body)
+                placed = True
+            break
+        if placed:
+            continue
+        for di, decl in enumerate(decls):
+            if _span(decl)[0] > line:
+                dslots[di].leading.append(body)
+                placed = True
+                break
+        if not placed:
+            closing.append(body)
+
+    new_decls = []
+    for decl, ds, ss in zip(decls, dslots, sslots):
+        stmts = _statements(decl)
+        if stmts:
+            new_stmts = tuple(
+                dataclasses.replace(st, leading=tuple(s.leading), trailing=s.trailing)
+                if (s.leading or s.trailing) else st
+                for st, s in zip(stmts, ss)
+            )
+            field = "body" if isinstance(decl, A.Creature) else "assigns"
+            decl = dataclasses.replace(decl, **{field: new_stmts})
+        if ds.leading or ds.trailing or ds.header or ds.closing:
+            decl = dataclasses.replace(
+                decl, leading=tuple(ds.leading), trailing=ds.trailing,
+                header=ds.header, closing=tuple(ds.closing),
+            )
+        new_decls.append(decl)
+    return dataclasses.replace(module, decls=tuple(new_decls), closing=tuple(closing))

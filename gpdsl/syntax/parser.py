@@ -1,0 +1,504 @@
+"""Source text -> :class:`~gpdsl.syntax.ast.Module`.
+
+The grammar is ``grammars/gpdsl.lark`` (shipped in the wheel as
+``gpdsl.grammars``), parsed LALR(1) with lark's contextual lexer. The parse tree
+becomes the AST through :class:`lark.Transformer_NonRecursive`, so nesting is
+limited by :data:`MAX_DEPTH`, not by Python's recursion limit. Every failure is
+a :class:`~gpdsl.errors.DslError` with file, line and column.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib.resources
+import math
+import os
+from pathlib import Path as FsPath
+from typing import Any
+
+from lark import Lark, Token, Transformer_NonRecursive, Tree, v_args
+from lark.exceptions import (
+    UnexpectedCharacters,
+    UnexpectedEOF,
+    UnexpectedInput,
+    UnexpectedToken,
+    VisitError,
+)
+
+from gpdsl.errors import DslError, DslSyntaxError, DslTypeError, Pos
+from gpdsl.syntax import ast as A
+from gpdsl.syntax.comments import attach_comments
+
+__all__ = ["parse", "load", "grammar", "MAX_DEPTH", "KEYWORDS", "MAX_SOURCE_BYTES"]
+
+#: Deepest expression nesting the parser accepts (every pass handles it).
+MAX_DEPTH = 10_000
+#: Largest source accepted, so a stray multi-gigabyte file fails fast.
+MAX_SOURCE_BYTES = 64 * 1024 * 1024
+
+MATH_FUNCTIONS = ("sin", "cos", "sqrt", "log", "exp")
+KEYWORDS = frozenset(
+    """creature controller sequence for every bone joint spring claw angular motor
+    mass radius friction limit stiffness damping lengths angles speed torque floor
+    gravity duration if then else and or xor not true false nop""".split()
+) | frozenset(MATH_FUNCTIONS) | frozenset(A.SENSORS)
+
+_WHERE = ("start", "mid", "end")
+
+
+def _grammar_text() -> str:
+    return (importlib.resources.files("gpdsl.grammars") / "gpdsl.lark").read_text("utf-8")
+
+
+def _cache_path(text: str) -> str | bool:
+    """A per-user cache file for the built parser, outside any shared temp dir."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    folder = os.path.join(base, "gpdsl")
+    try:
+        os.makedirs(folder, mode=0o700, exist_ok=True)
+    except OSError:
+        return False
+    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
+    import lark
+
+    return os.path.join(folder, f"grammar-{digest}-lark{lark.__version__}.cache")
+
+
+@functools.cache
+def grammar() -> Lark:
+    """The project's LALR parser (built once per process, cached on disk)."""
+    text = _grammar_text()
+    cache = _cache_path(text)
+    kwargs: dict[str, Any] = dict(
+        parser="lalr", lexer="contextual", propagate_positions=True, maybe_placeholders=True,
+    )
+    try:
+        return Lark(text, cache=cache, **kwargs)
+    except Exception:  # an unreadable or stale cache file must not stop parsing
+        return Lark(text, **kwargs)
+
+
+def _pos(meta: Any) -> Pos | None:
+    if getattr(meta, "empty", True):
+        return None
+    return Pos(meta.line, meta.column, meta.end_line, meta.end_column)
+
+
+def _tpos(tok: Token) -> Pos:
+    return Pos(tok.line or 0, tok.column or 0, tok.end_line, tok.end_column)
+
+
+class _NameArg:
+    """A bare name as a call argument: the part a sensor reads."""
+
+    __slots__ = ("name", "pos")
+
+    def __init__(self, name: str, pos: Pos) -> None:
+        self.name = name
+        self.pos = pos
+
+
+class _Located(Exception):
+    """Raised inside the transformer; turned into a DslError with the filename."""
+
+    def __init__(self, cls: type[DslError], message: str, pos: Pos | None) -> None:
+        super().__init__(message)
+        self.cls = cls
+        self.message = message
+        self.pos = pos
+
+
+def _fail(message: str, pos: Pos | None, cls: type[DslError] = DslSyntaxError) -> Any:
+    raise _Located(cls, message, pos)
+
+
+def _name(tok: Token) -> str:
+    if tok.value in KEYWORDS:
+        _fail(f"'{tok.value}' is a reserved word and cannot be used as a name", _tpos(tok))
+    return str(tok.value)
+
+
+def _number(tok: Token) -> float:
+    value = float(tok.value)
+    if not math.isfinite(value):
+        _fail(f"number {tok.value[:40]!s} is too large (the largest is {_MAX_FLOAT!r})", _tpos(tok))
+    return value
+
+
+_MAX_FLOAT = 1.7976931348623157e308
+
+
+def _options(items: list[Tree], allowed: dict[str, str], where: str) -> dict[str, Any]:
+    found: dict[str, Any] = {}
+    for item in items:
+        key = allowed[item.data]
+        if key in found:
+            _fail(f"{where} sets '{key}' twice", _pos(item.meta), DslTypeError)
+        vals = item.children
+        found[key] = vals[0] if len(vals) == 1 else tuple(vals)
+    return found
+
+
+@v_args(meta=True)
+class _ToAst(Transformer_NonRecursive):
+    """Parse tree -> AST. Sequences keep raw command names until the module is
+    complete, since their op-codes depend on the creature."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        # Num nodes that came straight from a literal: only those fold with a
+        # leading minus into one negative constant. Keyed by id, and the dict
+        # keeps each node alive so an id cannot be reused by a later node.
+        self._literals: dict[int, A.Num] = {}
+
+    # --- numbers and names ---
+    def signed(self, meta: Any, ch: list) -> float:
+        return _number(ch[0])
+
+    def negative(self, meta: Any, ch: list) -> float:
+        return -_number(ch[0])
+
+    def coord(self, meta: Any, ch: list) -> tuple[float, float]:
+        return (ch[0], ch[1])
+
+    def point(self, meta: Any, ch: list) -> A.Point:
+        bone, where = ch
+        if where.value not in _WHERE:
+            _fail(
+                f"expected start, mid or end after '{bone.value}.', found '{where.value}'",
+                _tpos(where),
+            )
+        return A.Point(_name(bone), str(where.value), pos=_tpos(bone))
+
+    def every(self, meta: Any, ch: list) -> float:
+        return ch[0]
+
+    # --- creature parts ---
+    def creature(self, meta: Any, ch: list) -> A.Creature:
+        return A.Creature(_name(ch[0]), tuple(ch[1:]), pos=_pos(meta))
+
+    def bone(self, meta: Any, ch: list) -> A.Bone:
+        opts = _options(
+            ch[3:],
+            {"opt_mass": "mass", "opt_radius": "radius", "opt_friction": "friction"},
+            "bone",
+        )
+        return A.Bone(_name(ch[0]), ch[1], ch[2], **opts, pos=_pos(meta))
+
+    def joint(self, meta: Any, ch: list) -> A.Joint:
+        opts = _options(ch[3:], {"opt_limit": "limit"}, "joint")
+        return A.Joint(_name(ch[0]), ch[1], ch[2], **opts, pos=_pos(meta))
+
+    def spring(self, meta: Any, ch: list) -> A.Spring:
+        opts = _options(
+            ch[3:],
+            {"opt_stiffness": "stiffness", "opt_damping": "damping", "opt_lengths": "lengths"},
+            "spring",
+        )
+        return A.Spring(_name(ch[0]), ch[1], ch[2], **opts, pos=_pos(meta))
+
+    def claw(self, meta: Any, ch: list) -> A.Claw:
+        return A.Claw(_name(ch[0]), ch[1], pos=_pos(meta))
+
+    def angular(self, meta: Any, ch: list) -> A.AngularSpring:
+        opts = _options(
+            ch[2:],
+            {"opt_angles": "angles", "opt_stiffness": "stiffness", "opt_damping": "damping"},
+            "angular spring",
+        )
+        return A.AngularSpring(_name(ch[0]), _name(ch[1]), **opts, pos=_pos(meta))
+
+    def motor(self, meta: Any, ch: list) -> A.Motor:
+        opts = _options(ch[2:], {"opt_speed": "speed", "opt_torque": "torque"}, "motor")
+        return A.Motor(_name(ch[0]), _name(ch[1]), **opts, pos=_pos(meta))
+
+    def set_gravity(self, meta: Any, ch: list) -> A.Setting:
+        return A.Setting("gravity", ch[0], pos=_pos(meta))
+
+    def set_floor_friction(self, meta: Any, ch: list) -> A.Setting:
+        return A.Setting("floor_friction", ch[0], pos=_pos(meta))
+
+    def set_duration(self, meta: Any, ch: list) -> A.Setting:
+        return A.Setting("duration", ch[0], pos=_pos(meta))
+
+    # --- controllers ---
+    def controller(self, meta: Any, ch: list) -> A.Controller:
+        name, creature, every, *assigns = ch
+        return A.Controller(
+            _name(name), _name(creature), tuple(assigns), every, pos=_pos(meta)
+        )
+
+    def assign(self, meta: Any, ch: list) -> A.Assign:
+        target, expr = ch
+        if isinstance(expr, _NameArg):  # pragma: no cover - the grammar forbids it
+            _fail("a bare name is not an expression", expr.pos)
+        return A.Assign(_name(target), expr, pos=_pos(meta))
+
+    def sequence(self, meta: Any, ch: list) -> tuple:
+        name, creature, every, *commands = ch
+        return ("sequence", _name(name), _name(creature), every, commands, _pos(meta),
+                _tpos(creature))
+
+    def command(self, meta: Any, ch: list) -> tuple[str, str, Pos]:
+        return (str(ch[0].value), str(ch[1].value), _pos(meta))
+
+    def nop(self, meta: Any, ch: list) -> None:
+        return None
+
+    # --- expressions ---
+    def number(self, meta: Any, ch: list) -> A.Num:
+        node = A.Num(_number(ch[0]), _tpos(ch[0]))
+        self._literals[id(node)] = node
+        return node
+
+    def true(self, meta: Any, ch: list) -> A.Bool:
+        return A.Bool(True, _pos(meta))
+
+    def false(self, meta: Any, ch: list) -> A.Bool:
+        return A.Bool(False, _pos(meta))
+
+    def paren(self, meta: Any, ch: list) -> A.Expr:
+        (inner,) = ch
+        if isinstance(inner, A.Num):
+            # A fresh node: "-(1.5)" is a negation, only "-1.5" is a constant.
+            return A.Num(inner.value, inner.pos)
+        return inner
+
+    def neg(self, meta: Any, ch: list) -> A.Expr:
+        (operand,) = ch
+        operand = self._expr(operand, "-")
+        if isinstance(operand, A.Num) and id(operand) in self._literals:
+            return A.Num(-operand.value, _pos(meta))
+        return A.Unary("-", operand, _pos(meta))
+
+    def not_(self, meta: Any, ch: list) -> A.Expr:
+        return A.Unary("not", self._expr(ch[0], "not"), _pos(meta))
+
+    def _binary(op: str):  # type: ignore[misc]
+        def make(self: _ToAst, meta: Any, ch: list) -> A.Expr:
+            left, right = ch
+            return A.Binary(op, self._expr(left, op), self._expr(right, op), _pos(meta))
+
+        return make
+
+    or_ = _binary("or")
+    xor_ = _binary("xor")
+    and_ = _binary("and")
+    gt = _binary(">")
+    ge = _binary(">=")
+    lt = _binary("<")
+    le = _binary("<=")
+    add = _binary("+")
+    sub = _binary("-")
+    mul = _binary("*")
+    div = _binary("/")
+    pow = _binary("**")
+
+    def ifexpr(self, meta: Any, ch: list) -> A.Expr:
+        c, t, e = (self._expr(x, "if") for x in ch)
+        return A.If(c, t, e, _pos(meta))
+
+    def name_arg(self, meta: Any, ch: list) -> _NameArg:
+        return _NameArg(str(ch[0].value), _tpos(ch[0]))
+
+    def _expr(self, x: Any, where: str) -> A.Expr:
+        if isinstance(x, _NameArg):  # pragma: no cover - only calls take names
+            _fail(f"a bare name is not an expression ({where})", x.pos)
+        return x
+
+    def call(self, meta: Any, ch: list) -> A.Expr:
+        fn, *args = ch
+        args = [a for a in args if a is not None]
+        name = str(fn.value)
+        pos = _pos(meta)
+        if name in MATH_FUNCTIONS:
+            if len(args) != 1:
+                _fail(f"{name} takes 1 argument, {len(args)} given", pos, DslTypeError)
+            (arg,) = args
+            if isinstance(arg, _NameArg):
+                _fail(
+                    f"{name} expects a number expression, found the name '{arg.name}'",
+                    arg.pos, DslTypeError,
+                )
+            return A.Unary(name, arg, pos)
+        if name in A.SENSORS:
+            kinds = A.SENSOR_ARGS[name]
+            if len(args) != len(kinds):
+                want = " and ".join(f"a {k} name" for k in kinds)
+                _fail(f"{name} takes {want}, {len(args)} argument(s) given", pos, DslTypeError)
+            names = []
+            for arg, kind in zip(args, kinds):
+                if not isinstance(arg, _NameArg):
+                    _fail(f"{name} expects a {kind} name, found an expression",
+                          getattr(arg, "pos", pos), DslTypeError)
+                names.append(arg.name)
+            return A.Sensor(name, tuple(names), pos)
+        known = ", ".join((*MATH_FUNCTIONS, *A.SENSORS))
+        _fail(f"unknown function '{name}'; expected one of {known}", _tpos(fn), DslTypeError)
+
+    def start(self, meta: Any, ch: list) -> list:
+        return ch
+
+
+# --- syntax error messages ------------------------------------------------------------
+
+def _describe_terminal(name: str) -> str:
+    if name == "$END":
+        return "end of file"
+    if name == "NAME":
+        return "a name"
+    if name == "NUMBER":
+        return "a number"
+    try:
+        term = grammar().get_terminal(name)
+    except KeyError:
+        return name
+    pat = term.pattern
+    if pat.type == "str":
+        return f"'{pat.value}'"
+    return name.lower()
+
+
+def _describe_token(tok: Token) -> str:
+    if tok.type == "$END":
+        return "end of file"
+    if tok.type == "NAME":
+        return f"name '{tok.value}'"
+    if tok.type == "NUMBER":
+        return f"number {tok.value[:40]}"
+    return f"'{tok.value}'"
+
+
+def _syntax_message(err: UnexpectedInput) -> str:
+    if isinstance(err, UnexpectedCharacters):
+        ch = err.char
+        shown = repr(ch) if ch.isprintable() and ch != " " else f"{ch!r} (U+{ord(ch):04X})"
+        return f"unexpected character {shown}"
+    if isinstance(err, UnexpectedEOF):
+        return "unexpected end of file"
+    assert isinstance(err, UnexpectedToken)
+    expected = sorted({_describe_terminal(t) for t in err.expected if not t.startswith("__")})
+    found = _describe_token(err.token)
+    prev = getattr(err, "token_history", None) or []
+    if expected == ["'('"] and prev and prev[-1].type == "NAME":
+        return (
+            f"a bare name ('{prev[-1].value}') is not an expression; read a part with "
+            "contact(bone), angle(joint) or elevation(bone)"
+        )
+    if len(expected) > 8:
+        return f"unexpected {found}"
+    return f"unexpected {found}; expected {' or '.join(expected) if len(expected) < 3 else ', '.join(expected)}"
+
+
+def _error_pos(err: UnexpectedInput, text: str) -> Pos:
+    line = getattr(err, "line", None)
+    col = getattr(err, "column", None)
+    if isinstance(err, UnexpectedToken) and err.token.type == "$END":
+        lines = text.splitlines() or [""]
+        return Pos(len(lines), len(lines[-1]) + 1)
+    if not isinstance(line, int) or line < 1:
+        lines = text.splitlines() or [""]
+        return Pos(len(lines), len(lines[-1]) + 1)
+    return Pos(line, col if isinstance(col, int) and col > 0 else 1)
+
+
+# --- entry points -------------------------------------------------------------------------
+
+def _check_depth(tree: Tree) -> Pos | None:
+    """Position of the first node nested deeper than MAX_DEPTH, without recursion."""
+    stack: list[tuple[Any, int]] = [(tree, 0)]
+    while stack:
+        node, d = stack.pop()
+        if d > MAX_DEPTH:
+            return _pos(node.meta)
+        for c in node.children:
+            if isinstance(c, Tree):
+                stack.append((c, d + 1))
+    return None
+
+
+def parse(text: str, filename: str = "<string>") -> A.Module:
+    """Parse gpdsl source into a :class:`Module` (raises :class:`DslError`)."""
+    if len(text) > MAX_SOURCE_BYTES:
+        raise DslSyntaxError(f"file is too large ({len(text)} characters)", filename, 1, 1)
+    try:
+        tree = grammar().parse(text)
+    except UnexpectedInput as err:
+        raise DslSyntaxError.at(_syntax_message(err), _error_pos(err, text), filename, text) from None
+    except RecursionError:  # pragma: no cover - lark's LALR parser is iterative
+        raise DslSyntaxError("program is nested too deeply", filename, 1, 1) from None
+    deep = _check_depth(tree)
+    if deep is not None:
+        raise DslSyntaxError.at(
+            f"expression nested too deeply (the limit is {MAX_DEPTH} levels)", deep, filename, text
+        )
+    try:
+        items = _ToAst().transform(tree)
+    except VisitError as err:
+        exc = err.orig_exc
+        if isinstance(exc, _Located):
+            raise exc.cls.at(exc.message, exc.pos, filename, text) from None
+        raise
+    except _Located as exc:  # pragma: no cover - lark wraps, but be safe
+        raise exc.cls.at(exc.message, exc.pos, filename, text) from None
+    decls = _resolve_sequences(items, filename, text)
+    module = A.Module(tuple(decls), filename=filename, source=text)
+    return attach_comments(module, text)
+
+
+def _resolve_sequences(items: list, filename: str, text: str) -> list[A.Decl]:
+    creatures = {d.name: d for d in items if isinstance(d, A.Creature)}
+    decls: list[A.Decl] = []
+    for d in items:
+        if not (isinstance(d, tuple) and d[0] == "sequence"):
+            decls.append(d)
+            continue
+        _, name, cname, every, commands, pos, cpos = d
+        creature = creatures.get(cname)
+        if creature is None:
+            raise DslTypeError.at(
+                f"unknown creature '{cname}' (a sequence's creature must be declared in the same file)",
+                cpos, filename, text,
+            )
+        table = A.OpTable.of(creature)
+        codes = []
+        for cmd in commands:
+            if cmd is None:
+                codes.append(table.nop)
+                continue
+            comp, state, cmd_pos = cmd
+            code = table.code(comp, state)
+            if code is None:
+                parts = {c.component: c.kind for c in table.commands}
+                if comp in parts:
+                    states = ", ".join(A.STATES[parts[comp]])
+                    msg = f"{parts[comp]} '{comp}' has no state '{state}'; expected one of {states}"
+                else:
+                    msg = (f"'{comp}' is not an active component of creature '{cname}'"
+                           + (f"; expected one of {', '.join(sorted(parts))}" if parts else ""))
+                raise DslTypeError.at(msg, cmd_pos, filename, text)
+            codes.append(code)
+        decls.append(A.Sequence(name, cname, table, tuple(codes), every, pos=pos))
+    return decls
+
+
+def load(path: str | os.PathLike[str]) -> A.Module:
+    """Read and parse a file. Non-UTF-8 bytes are a :class:`DslSyntaxError`."""
+    name = os.fspath(path)
+    try:
+        data = FsPath(name).read_bytes()
+    except OSError as err:
+        raise DslError(f"cannot read file: {err.strerror or err}", name, 0, 0) from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        before = data[: err.start]
+        line = before.count(b"\n") + 1
+        col = err.start - (before.rfind(b"\n") + 1) + 1
+        raise DslSyntaxError(
+            f"file is not UTF-8 text (byte 0x{data[err.start]:02x} at offset {err.start})",
+            name, line, col,
+        ) from None
+    return parse(text, filename=name)
+
