@@ -1,0 +1,177 @@
+"""The ``gpdsl`` command line.
+
+Every user mistake is a :class:`~gpdsl.errors.DslError`, printed as
+``FILE:LINE:COL: error: MESSAGE`` with the source line and a caret; the exit
+code is 1 and there is never a traceback. Usage errors exit 2 (argparse).
+
+Subcommands live next to what they drive (``gpdsl/world/command.py`` for
+``run``, ...): each such module has ``register(subparsers)`` and keeps heavy
+imports (numpy, pymunk) inside its handler, so ``gpdsl check`` starts fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import importlib
+import os
+import sys
+import tempfile
+from collections.abc import Sequence
+
+from gpdsl.errors import DslError
+from gpdsl.syntax.parser import load, parse
+from gpdsl.syntax.printer import WIDTH, format
+from gpdsl.types import check
+
+__all__ = ["main"]
+
+#: Modules that add subcommands; each has ``register(subparsers)``.
+_COMMAND_MODULES = (
+    "gpdsl.world.command",
+    "gpdsl.evolve.command",
+    "gpdsl.show.command",
+)
+
+
+def _color(stream: object) -> bool:
+    if os.environ.get("NO_COLOR"):
+        return False
+    if os.environ.get("FORCE_COLOR"):
+        return True
+    return bool(getattr(stream, "isatty", lambda: False)())
+
+
+def report(err: DslError, stream: object = None) -> None:
+    """Print every error of ``err`` to ``stream`` (stderr by default)."""
+    out = stream or sys.stderr
+    color = _color(out)
+    for e in err.errors:
+        text = e.render()
+        if color:
+            head, _, rest = text.partition("\n")
+            head = head.replace(": error:", ": \x1b[1;31merror\x1b[0m:", 1)
+            text = f"\x1b[1m{head}\x1b[0m" + ("\n" + rest if rest else "")
+        print(text, file=out)  # type: ignore[arg-type]
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    failed = 0
+    for path in args.files:
+        try:
+            check(load(path))
+        except DslError as err:
+            report(err)
+            failed += 1
+    if failed:
+        print(f"{failed} of {len(args.files)} file(s) failed", file=sys.stderr)
+        return 1
+    if not args.quiet:
+        print(f"{len(args.files)} file(s) ok")
+    return 0
+
+
+def _write_atomic(path: str, text: str) -> None:
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".gpdsl-fmt-", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
+            f.write(text)
+        try:
+            os.chmod(tmp, os.stat(path).st_mode & 0o7777)
+        except OSError:
+            pass
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _cmd_fmt(args: argparse.Namespace) -> int:
+    status = 0
+    changed = []
+    for path in args.files:
+        try:
+            module = load(path)
+            new = format(module, width=args.width)
+            # Never write text the parser would not give back the same program.
+            if parse(new, filename=path) != module:  # pragma: no cover - a printer bug
+                raise DslError("formatting would change the program; file left as it was",
+                               path, 1, 1)
+        except DslError as err:
+            report(err)
+            status = 1
+            continue
+        old = module.source or ""
+        if new == old:
+            continue
+        changed.append(path)
+        if args.diff:
+            sys.stdout.writelines(difflib.unified_diff(
+                old.splitlines(keepends=True), new.splitlines(keepends=True),
+                fromfile=f"{path} (original)", tofile=f"{path} (formatted)",
+            ))
+        if args.check:
+            print(f"would reformat {path}", file=sys.stderr)
+        elif not args.diff:
+            _write_atomic(path, new)
+            print(f"reformatted {path}", file=sys.stderr)
+    if (args.check or args.diff) and changed:
+        status = 1
+    return status
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="gpdsl",
+        description="A typed genetic-programming DSL for evolving physics-based creature "
+                    "animations.",
+    )
+    from gpdsl import __version__
+
+    parser.add_argument("--version", action="version", version=f"gpdsl {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+
+    p = sub.add_parser("check", help="type-check files (exit 1 on any error)")
+    p.add_argument("files", nargs="+", metavar="FILE")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing when all is well")
+    p.set_defaults(func=_cmd_check)
+
+    p = sub.add_parser("fmt", help="rewrite files in canonical form")
+    p.add_argument("files", nargs="+", metavar="FILE")
+    p.add_argument("--check", action="store_true",
+                   help="change nothing; exit 1 and name the files that would change")
+    p.add_argument("--diff", action="store_true", help="change nothing; print the diff")
+    p.add_argument("--width", type=int, default=WIDTH, help=f"line width (default {WIDTH})")
+    p.set_defaults(func=_cmd_fmt)
+
+    for name in _COMMAND_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as err:
+            if err.name != name:
+                raise
+            continue
+        module.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except DslError as err:
+        report(err)
+        return 1
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # `gpdsl ... | head`
+        return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Expression trees to callables: the reference interpreter, the compiler and the simplifier."""

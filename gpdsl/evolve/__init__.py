@@ -1,0 +1,1 @@
+"""The genetic algorithm: engine, executors and the run directory."""

@@ -1,0 +1,1 @@
+"""Genotypes and their operators: sequences of op-codes and typed expression trees."""

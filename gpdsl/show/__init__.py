@@ -1,0 +1,1 @@
+"""Seeing and comparing: the player, GIFs, structural diffs and run reports."""

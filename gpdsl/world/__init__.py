@@ -1,0 +1,1 @@
+"""The physical world: creatures built in pymunk, sensors, actuators, playback and scoring."""
