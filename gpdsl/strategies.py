@@ -139,9 +139,13 @@ def sequences(creature: A.Creature, *, name: str = "evolved", max_length: int = 
 
 @st.composite
 def _creature(draw: Any, name: str | None, max_bones: int) -> A.Creature:
-    cname = name or draw(names)
+    cname = name or draw(st.sampled_from(["c", "worm", "lambda", "__import__"]) | names)
     n = draw(st.integers(1, max_bones))
-    pool = iter(draw(st.lists(names, min_size=4 * n + 8, max_size=4 * n + 8, unique=True)))
+    # Part names: short, unique, shrinking to a plain scheme; sometimes Python
+    # keywords and dunder names, which are ordinary names in gpdsl.
+    style = draw(st.sampled_from(["p", "class_", "__dunder", "import"]))
+    counter = iter(range(10_000))
+    pool = (f"{style}{i}" for i in counter)
     bones: list[A.Bone] = []
     joints: list[A.Joint] = []
     coord = st.integers(-200, 200).map(float)
@@ -153,9 +157,9 @@ def _creature(draw: Any, name: str | None, max_bones: int) -> A.Creature:
             parent = draw(st.sampled_from(bones))
             where = draw(st.sampled_from(("start", "end")))
             start = parent.start if where == "start" else parent.end
-        end = start
-        while end == start:
-            end = (start[0] + draw(coord), start[1] + draw(coord) / 4)
+        # Never zero length; shrinks to a 10 cm bone pointing along +x.
+        dx = float(draw(st.integers(10, 200))) * (-1.0 if draw(st.booleans()) else 1.0)
+        end = (start[0] + dx, start[1] + draw(st.integers(-50, 50)) / 2)
         mass = draw(st.none() | st.sampled_from([0.5, 1.0, 2.0]))
         bone = A.Bone(next(pool), start, end, mass=mass)
         if i > 0:

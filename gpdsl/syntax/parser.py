@@ -32,10 +32,11 @@ from gpdsl.syntax.comments import attach_comments
 
 __all__ = ["parse", "load", "grammar", "MAX_DEPTH", "KEYWORDS", "MAX_SOURCE_BYTES"]
 
-#: Deepest expression nesting the parser accepts (every pass handles it).
+#: Deepest expression the parser accepts, in AST levels; parentheses may not nest
+#: deeper either. Every pass (check, print, compare, hash, compile) handles it.
 MAX_DEPTH = 10_000
 #: Largest source accepted, so a stray multi-gigabyte file fails fast.
-MAX_SOURCE_BYTES = 64 * 1024 * 1024
+MAX_SOURCE_BYTES = 4 * 1024 * 1024
 
 MATH_FUNCTIONS = ("sin", "cos", "sqrt", "log", "exp")
 KEYWORDS = frozenset(
@@ -233,6 +234,9 @@ class _ToAst(Transformer_NonRecursive):
         target, expr = ch
         if isinstance(expr, _NameArg):  # pragma: no cover - the grammar forbids it
             _fail("a bare name is not an expression", expr.pos)
+        if A.depth(expr) > MAX_DEPTH:
+            _fail(f"expression nested too deeply (the limit is {MAX_DEPTH} levels)",
+                  _pos(meta))
         return A.Assign(_name(target), expr, pos=_pos(meta))
 
     def sequence(self, meta: Any, ch: list) -> tuple:
@@ -405,34 +409,47 @@ def _error_pos(err: UnexpectedInput, text: str) -> Pos:
 
 # --- entry points -------------------------------------------------------------------------
 
-def _check_depth(tree: Tree) -> Pos | None:
-    """Position of the first node nested deeper than MAX_DEPTH, without recursion."""
-    stack: list[tuple[Any, int]] = [(tree, 0)]
-    while stack:
-        node, d = stack.pop()
-        if d > MAX_DEPTH:
-            return _pos(node.meta)
-        for c in node.children:
-            if isinstance(c, Tree):
-                stack.append((c, d + 1))
+def _paren_overflow(text: str) -> Pos | None:
+    """Where parentheses nest deeper than MAX_DEPTH: found by a linear scan, so
+    100,000 nested parentheses fail at once instead of after a full parse."""
+    if text.count("(") <= MAX_DEPTH:
+        return None
+    level = 0
+    line, line_start = 1, 0
+    in_comment = False
+    for i, ch in enumerate(text):
+        if ch == "\n":
+            line, line_start, in_comment = line + 1, i + 1, False
+        elif in_comment:
+            continue
+        elif ch == "#":
+            in_comment = True
+        elif ch == "(":
+            level += 1
+            if level > MAX_DEPTH:
+                return Pos(line, i - line_start + 1)
+        elif ch == ")":
+            level -= 1
     return None
 
 
 def parse(text: str, filename: str = "<string>") -> A.Module:
     """Parse gpdsl source into a :class:`Module` (raises :class:`DslError`)."""
     if len(text) > MAX_SOURCE_BYTES:
-        raise DslSyntaxError(f"file is too large ({len(text)} characters)", filename, 1, 1)
+        raise DslSyntaxError(
+            f"file is too large ({len(text)} characters; the limit is {MAX_SOURCE_BYTES})",
+            filename, 1, 1)
+    deep_paren = _paren_overflow(text)
+    if deep_paren is not None:
+        raise DslSyntaxError.at(
+            f"expression nested too deeply (the limit is {MAX_DEPTH} levels)", deep_paren,
+            filename, text)
     try:
         tree = grammar().parse(text)
     except UnexpectedInput as err:
         raise DslSyntaxError.at(_syntax_message(err), _error_pos(err, text), filename, text) from None
     except RecursionError:  # pragma: no cover - lark's LALR parser is iterative
         raise DslSyntaxError("program is nested too deeply", filename, 1, 1) from None
-    deep = _check_depth(tree)
-    if deep is not None:
-        raise DslSyntaxError.at(
-            f"expression nested too deeply (the limit is {MAX_DEPTH} levels)", deep, filename, text
-        )
     try:
         items = _ToAst().transform(tree)
     except VisitError as err:
@@ -442,6 +459,11 @@ def parse(text: str, filename: str = "<string>") -> A.Module:
         raise
     except _Located as exc:  # pragma: no cover - lark wraps, but be safe
         raise exc.cls.at(exc.message, exc.pos, filename, text) from None
+    if not items:
+        raise DslSyntaxError.at(
+            "empty program: expected a creature, controller or sequence declaration",
+            _error_pos(UnexpectedEOF([]), text), filename, text,
+        )
     decls = _resolve_sequences(items, filename, text)
     module = A.Module(tuple(decls), filename=filename, source=text)
     return attach_comments(module, text)

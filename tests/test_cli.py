@@ -1,0 +1,127 @@
+"""`gpdsl check` and `gpdsl fmt`: exit codes, diagnostics, no tracebacks."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from gpdsl.cli import main
+
+GOOD = """\
+creature c {
+    bone a (0.0, 0.0) -> (10.0, 0.0)
+    bone b (10.0, 0.0) -> (20.0, 0.0)
+    joint j a.end b.start
+    spring s a.mid b.mid
+}
+
+controller k for c {
+    s = angle(j) / 45.0
+}
+"""
+
+
+@pytest.fixture
+def good(tmp_path: Path) -> Path:
+    path = tmp_path / "good.gp"
+    path.write_text(GOOD)
+    return path
+
+
+def test_check_ok(good: Path, capsys) -> None:
+    assert main(["check", str(good)]) == 0
+    assert "1 file(s) ok" in capsys.readouterr().out
+
+
+def test_check_reports_location_source_and_caret(tmp_path: Path, capsys) -> None:
+    bad = tmp_path / "bad.gp"
+    bad.write_text(GOOD.replace("angle(j) / 45.0", "angle(a) / 45.0"))
+    assert main(["check", str(bad)]) == 1
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == (f"{bad}:9:9: error: angle expects a joint of creature 'c', "
+                      "found the bone 'a'")
+    assert err[1] == "        s = angle(a) / 45.0"
+    assert err[2] == "    " + " " * 8 + "^"
+
+
+def test_check_many_files_counts_failures(good: Path, tmp_path: Path, capsys) -> None:
+    bad = tmp_path / "bad.gp"
+    bad.write_text("creature")
+    assert main(["check", str(good), str(bad)]) == 1
+    assert "1 of 2 file(s) failed" in capsys.readouterr().err
+
+
+def test_fmt_rewrites_to_canonical_form(tmp_path: Path) -> None:
+    path = tmp_path / "messy.gp"
+    path.write_text(GOOD.replace("    s = angle(j) / 45.0", "  s=angle(j)/45"))
+    assert main(["fmt", "--check", str(path)]) == 1
+    assert main(["fmt", str(path)]) == 0
+    assert path.read_text() == GOOD
+    assert main(["fmt", "--check", str(path)]) == 0
+
+
+def test_fmt_check_names_files_and_changes_nothing(tmp_path: Path, good: Path, capsys) -> None:
+    messy = tmp_path / "messy.gp"
+    messy.write_text(GOOD.replace("(10.0, 0.0) ->", "(10, 0) ->"))
+    before = messy.read_text()
+    assert main(["fmt", "--check", str(good), str(messy)]) == 1
+    err = capsys.readouterr().err
+    assert f"would reformat {messy}" in err and str(good) not in err
+    assert messy.read_text() == before
+
+
+def test_fmt_diff_shows_the_change(tmp_path: Path, capsys) -> None:
+    messy = tmp_path / "messy.gp"
+    messy.write_text(GOOD.replace("(10.0, 0.0) ->", "(10, 0) ->"))
+    assert main(["fmt", "--diff", str(messy)]) == 1
+    out = capsys.readouterr().out
+    assert "-    bone b (10, 0) -> (20.0, 0.0)" in out
+    assert "+    bone b (10.0, 0.0) -> (20.0, 0.0)" in out
+
+
+def test_fmt_refuses_bad_files_without_touching_them(tmp_path: Path, capsys) -> None:
+    bad = tmp_path / "bad.gp"
+    bad.write_text("creature c { bone }")
+    assert main(["fmt", str(bad)]) == 1
+    assert bad.read_text() == "creature c { bone }"
+    assert "bad.gp:1:19: error: unexpected '}'; expected a name" in capsys.readouterr().err
+
+
+def test_fmt_keeps_comments(tmp_path: Path) -> None:
+    path = tmp_path / "c.gp"
+    text = GOOD.replace("    s = angle(j) / 45.0", "    # why\n    s = angle(j) / 45.0  # how")
+    path.write_text(text)
+    assert main(["fmt", "--check", str(path)]) == 0
+
+
+@pytest.mark.parametrize(
+    "payload",
+    [b"\xff\xfe\x00junk", b"(" * 100_000, os.urandom(2000), b"creature c { bone a (0, 0) -> (1e400, 0) }"],
+    ids=["binary", "deep", "random", "huge-number"],
+)
+def test_cli_never_prints_a_traceback(tmp_path: Path, payload: bytes) -> None:
+    path = tmp_path / "junk.gp"
+    path.write_bytes(payload)
+    for cmd in (["check"], ["fmt", "--check"]):
+        proc = subprocess.run([sys.executable, "-m", "gpdsl.cli", *cmd, str(path)],
+                              capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 1
+        assert "Traceback" not in proc.stderr
+        assert f"{path}:" in proc.stderr and ": error: " in proc.stderr
+
+
+def test_help_lists_the_commands(capsys) -> None:
+    with pytest.raises(SystemExit) as info:
+        main(["--help"])
+    assert info.value.code == 0
+    out = capsys.readouterr().out
+    assert "check" in out and "fmt" in out
+
+
+def test_console_script_is_installed() -> None:
+    proc = subprocess.run(["gpdsl", "--help"], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0 and "fmt" in proc.stdout
