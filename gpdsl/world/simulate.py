@@ -1,0 +1,246 @@
+"""Evaluation: play a controller on its creature and score it (the seed's 6.2).
+
+The score is the distance the character traversed: the signed horizontal
+displacement of its centre of mass from the first to the last step, +x forward
+(``absolute=True`` scores its magnitude, for "moves either way" runs).
+
+Time: a fixed physics step of ``FRAME_DT / SUBSTEPS`` = 1/120 s; trajectories
+record one frame per 1/60 s. Playback of the two genotypes:
+
+* **Expression trees** (:class:`~gpdsl.syntax.ast.Controller`): at every control
+  tick the compiled controller reads its sensors (only those it lists in
+  ``.sensors``) and sets every active component's state. Ticks come every physics
+  step, or every ``every`` seconds when the controller declares ``every``.
+* **Sequence of commands** (:class:`~gpdsl.syntax.ast.Sequence`): one op-code per
+  tick of ``every`` seconds (default :data:`SEQUENCE_PERIOD` = 0.25 s), starting
+  at t = 0 and looping from the start when the list ends. A "nothing" op-code keeps
+  the current states; an empty sequence does nothing.
+
+Tick ``k`` happens at the first physics step whose time is at least ``k * every``.
+
+Explosions: pymunk never raises when a simulation blows up; it drifts to huge
+values and then NaN. Every :data:`CHECK_EVERY` physics steps (and after the last)
+every bone's position, velocity and angular velocity is checked against
+:data:`POSITION_BOUND`, :data:`SPEED_BOUND` and :data:`SPIN_BOUND` with ``abs()``
+(``not abs(v) <= bound`` is also true for NaN). A failed check ends the evaluation
+with ``exploded=True`` and ``fitness`` = :data:`PENALTY`, lower than any fitness a
+sane run can reach (a sane centre of mass stays within the position bound);
+``distance`` is then the displacement at the last check that passed.
+
+Determinism: the same creature and controller give bit-identical results in one
+process and across processes: the world is built in declaration order, nothing
+iterates over a set, and nothing reads a clock.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+from gpdsl.syntax import ast as A
+from gpdsl.types import check_controller
+from gpdsl.world.actuators import poll_pending
+from gpdsl.world.build import FRAME_DT, World, build
+from gpdsl.world.sensors import SensorKey, reader
+from gpdsl.world.trajectory import Recorder
+
+__all__ = ["evaluate", "simulate", "EvalResult", "CompiledLike", "PENALTY",
+           "POSITION_BOUND", "SPEED_BOUND", "SPIN_BOUND", "CHECK_EVERY", "SEQUENCE_PERIOD"]
+
+#: Fitness of an evaluation whose physics exploded.
+PENALTY = -1.0e6
+#: cm from the origin; a sane ten-second animation stays far inside.
+POSITION_BOUND = 1.0e5
+#: cm/s (500 m/s).
+SPEED_BOUND = 5.0e4
+#: rad/s (about 160 turns a second).
+SPIN_BOUND = 1.0e3
+#: Physics steps between explosion checks (1/12 s).
+CHECK_EVERY = 10
+#: Seconds per op-code of a sequence that does not declare ``every``.
+SEQUENCE_PERIOD = 0.25
+
+
+class CompiledLike(Protocol):
+    """What :func:`gpdsl.compile` returns, as far as playback needs it."""
+
+    sensors: tuple[SensorKey, ...]
+    components: tuple[str, ...]
+
+    def __call__(self, values: Sequence[float | bool]) -> tuple[int, ...]: ...
+
+
+@dataclass(frozen=True, slots=True)
+class EvalResult:
+    """The outcome of one evaluation. ``trajectory`` is None unless asked for
+    (format: :mod:`gpdsl.world.trajectory`)."""
+
+    fitness: float
+    distance: float
+    exploded: bool
+    seconds: float
+    steps: int
+    creature: str
+    controller: str
+    trajectory: dict[str, Any] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "creature": self.creature, "controller": self.controller,
+            "fitness": self.fitness, "distance": self.distance,
+            "exploded": self.exploded, "seconds": self.seconds, "steps": self.steps,
+        }
+        if self.trajectory is not None:
+            out["trajectory"] = self.trajectory
+        return out
+
+    def to_json(self) -> str:
+        """Canonical JSON text (sorted keys): equal results give equal text."""
+        return json.dumps(self.to_dict(), sort_keys=True, allow_nan=False,
+                          separators=(",", ":"))
+
+
+def _tick_step(k: int, every: float, dt: float) -> int:
+    # The small epsilon keeps k * every == i * dt from landing one step late on
+    # a rounding error; the same float operations run in every process.
+    return math.ceil(k * every / dt - 1e-9)
+
+
+def _sane(world: World) -> bool:
+    for b in world.bones:
+        body = b.body
+        p = body.position
+        v = body.velocity
+        if not (abs(p.x) <= POSITION_BOUND and abs(p.y) <= POSITION_BOUND
+                and abs(v.x) <= SPEED_BOUND and abs(v.y) <= SPEED_BOUND
+                and abs(body.angular_velocity) <= SPIN_BOUND):
+            return False
+    return True
+
+
+def _com_x(world: World) -> float:
+    m = x = 0.0
+    for b in world.bones:
+        m += b.mass
+        x += b.mass * b.body.position.x
+    return x / m
+
+
+def simulate(world: World, controller: A.Controller | A.Sequence, *,
+             compiled: CompiledLike | None = None, seconds: float | None = None,
+             trajectory: bool = False, absolute: bool = False) -> EvalResult:
+    """Play ``controller`` on a freshly built ``world`` and score it.
+
+    ``compiled`` is the compiled form of a tree controller (compiled here with
+    :func:`gpdsl.compile` when not given); it is ignored for sequences.
+    """
+    creature = world.creature
+    if seconds is None:
+        seconds = creature.setting("duration")
+    dt = world.dt
+    n = max(0, round(seconds / dt))
+    acts = world.actuators
+    space_step = world.space.step
+    pending = world.pending
+    substeps = world.substeps
+    rec = Recorder(world, controller) if trajectory else None
+
+    op: int | None = None  # index into the sequence of the op-code playing
+    if isinstance(controller, A.Sequence):
+        every = controller.every or SEQUENCE_PERIOD
+        # code -> (actuator, state index); None for "nothing"
+        moves: list[tuple[Any, int] | None] = [None] * (controller.table.nop + 1)
+        names = {p.name: i for i, p in enumerate(creature.active)}
+        for code, cmd in enumerate(controller.table.commands):
+            moves[code] = (acts[names[cmd.component]], cmd.index)
+        codes = controller.codes
+        ncodes = len(codes)
+        per_step = False
+        read: Callable[[], list[Any]] = list
+        ctl: Callable[[Sequence[Any]], tuple[int, ...]] | None = None
+    else:
+        if compiled is None:
+            from gpdsl.compile.codegen import compile as compile_controller
+
+            compiled = compile_controller(controller, creature)
+        ctl = compiled
+        order = {p.name: i for i, p in enumerate(creature.active)}
+        if tuple(compiled.components) != tuple(order):
+            raise ValueError("compiled controller's components do not match the creature")
+        read = reader(world, compiled.sensors)
+        every = controller.every or dt
+        per_step = controller.every is None
+        codes, ncodes, moves = (), 0, []
+
+    start_x = _com_x(world)
+    good_x, good_t = start_x, 0.0
+    exploded = False
+    if rec is not None:
+        rec.record(0.0, op)
+
+    k = 0
+    next_tick = 0
+    prev: tuple[int, ...] = world.states()
+    next_check = CHECK_EVERY - 1
+    done = 0
+    for i in range(n):
+        if per_step:
+            states = ctl(read())  # type: ignore[misc]
+            if states != prev:
+                for a, s in zip(acts, states):
+                    a.set(s)
+                prev = states
+        elif i == next_tick:
+            if ctl is not None:
+                states = ctl(read())
+                if states != prev:
+                    for a, s in zip(acts, states):
+                        a.set(s)
+                    prev = states
+            elif ncodes:
+                op = k % ncodes
+                move = moves[codes[op]]
+                if move is not None:
+                    move[0].set(move[1])
+            k += 1
+            next_tick = _tick_step(k, every, dt)
+        if pending:
+            poll_pending(world)
+        space_step(dt)
+        done = i + 1
+        if i == next_check or done == n:
+            if not _sane(world):
+                exploded = True
+                break
+            good_x, good_t = _com_x(world), done * dt
+            next_check += CHECK_EVERY
+        if rec is not None and done % substeps == 0:
+            rec.record(done * dt, op)
+
+    if exploded:
+        distance = good_x - start_x
+        fitness = PENALTY
+        if rec is not None:
+            rec.truncate(good_t)
+    else:
+        distance = good_x - start_x
+        fitness = abs(distance) if absolute else distance
+    return EvalResult(fitness, distance, exploded, done * dt, done, creature.name,
+                      controller.name, rec.result() if rec is not None else None)
+
+
+def evaluate(creature: A.Creature, controller: A.Controller | A.Sequence,
+             seconds: float | None = None, *, trajectory: bool = False,
+             absolute: bool = False) -> EvalResult:
+    """Build ``creature``, play ``controller`` on it for ``seconds`` (default: the
+    creature's ``duration`` setting, 10 s) and score it.
+
+    Raises :class:`~gpdsl.errors.DslTypeError` if the controller does not fit the
+    creature; never raises because the physics misbehaved.
+    """
+    check_controller(controller, creature)
+    return simulate(build(creature), controller, seconds=seconds, trajectory=trajectory,
+                    absolute=absolute)
