@@ -1,0 +1,65 @@
+"""The reference interpreter: the oracle every other evaluator is tested against.
+
+It states the semantics as plainly as possible: a walk over the typed AST that
+calls the functions of :mod:`gpdsl.semantics` for every operator. It favours
+clarity over speed, is never recursive (an explicit stack, so trees 10,000 deep
+and more work) and short-circuits ``if``: only the taken branch is evaluated.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+from gpdsl import semantics as S
+from gpdsl.syntax import ast as A
+
+__all__ = ["interpret", "sensor_key", "SensorKey"]
+
+#: A sensor reading is addressed by (sensor kind, part name), e.g. ("angle", "neck").
+SensorKey = tuple[str, ...]
+
+_EVAL, _APPLY = 0, 1
+
+
+def sensor_key(node: A.Sensor) -> SensorKey:
+    """The key of a sensor node in a sensor state: ``(kind, part, ...)``."""
+    return (node.kind, *node.args)
+
+
+def interpret(expr: A.Expr, state: Mapping[SensorKey, float | bool]) -> float | bool:
+    """The value of ``expr`` when the sensors read ``state``.
+
+    A finite float for a Num tree, a bool for a Bool tree; never raises on any
+    reading (a missing sensor key is a KeyError: that is a caller's bug).
+    """
+    values: list[float | bool] = []
+    todo: list[tuple[int, A.Expr]] = [(_EVAL, expr)]
+    while todo:
+        step, node = todo.pop()
+        match node:
+            case A.Num(value=v) | A.Bool(value=v):
+                values.append(v)
+            case A.Sensor():
+                reading = state[sensor_key(node)]
+                values.append(S.truth(reading) if node.type is A.Type.BOOL else S.num(reading))
+            case A.Unary(op=op, operand=x):
+                if step == _EVAL:
+                    todo += [(_APPLY, node), (_EVAL, x)]
+                else:
+                    values.append(S.UNARY[op](values.pop()))  # type: ignore[arg-type]
+            case A.Binary(op=op, left=a, right=b):
+                if step == _EVAL:
+                    todo += [(_APPLY, node), (_EVAL, b), (_EVAL, a)]
+                else:
+                    right = values.pop()
+                    values.append(S.BINARY[op](values.pop(), right))  # type: ignore[arg-type]
+            case A.If(cond=c, then=t, orelse=e):
+                if step == _EVAL:
+                    todo += [(_APPLY, node), (_EVAL, c)]
+                else:
+                    # The branch's value, once computed, is the value of the if.
+                    todo.append((_EVAL, t if values.pop() else e))
+            case _:
+                raise TypeError(f"not an expression node: {type(node).__name__}")
+    (result,) = values
+    return result
