@@ -204,7 +204,9 @@ class ClawActuator:
         p = bb.body.local_to_world(self.local)
         if p.y - bb.radius > CLAW_REACH:
             return False
-        self.pin = pymunk.PivotJoint(world.space.static_body, bb.body, p)
+        # Both anchors given: pymunk's one-pivot form converts the point back to
+        # local coordinates in Python, twice the cost, and we know them already.
+        self.pin = pymunk.PivotJoint(world.space.static_body, bb.body, p, self.local)
         world.space.add(self.pin)
         return True
 

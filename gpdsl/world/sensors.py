@@ -23,14 +23,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     import pymunk
 
     from gpdsl.world.build import World
 
-__all__ = ["track_contact", "reader", "read", "normalise", "SensorKey"]
+__all__ = ["track_contact", "reader", "read", "normalise", "raw_angle", "SensorKey"]
 
 SensorKey = tuple[str, str]
 
@@ -38,12 +38,17 @@ _DEG = 180.0 / math.pi
 
 
 def normalise(degrees: float) -> float:
-    """``degrees`` folded into (-180, 180]; non-finite values pass through as NaN
-    (an exploding world; the controllers' protected semantics cope with NaN)."""
+    """``degrees`` folded into (-180, 180].
+
+    A non-finite angle (only an exploding world has one, and the evaluation is
+    about to be stopped) reads 0, so controllers only ever see finite readings.
+    """
     try:
         r = math.remainder(degrees, 360.0)
     except ValueError:  # inf
-        return math.nan
+        return 0.0
+    if r != r:  # NaN
+        return 0.0
     return 180.0 if r == -180.0 else r
 
 
@@ -71,36 +76,80 @@ def track_contact(world: World, bone: int) -> None:
     world.space.on_collision(kind, FLOOR_TYPE, begin=begin, separate=separate, data=bone)
 
 
-def _getter(world: World, key: SensorKey) -> Callable[[], float | bool]:
-    kind, name = key
-    if kind == "contact":
-        i = world.bone_index[name]
-        track_contact(world, i)
-        counts = world.contacts
-        return lambda: counts[i] > 0
-    if kind == "elevation":
-        bb = world.bones[world.bone_index[name]]
-        body, h0 = bb.body, bb.heading0
-        return lambda: normalise((body.angle + h0) * _DEG)
-    if kind == "angle":
-        j = world.joints[world.joint_index[name]]
-        ba: pymunk.Body = world.bones[j.a].body
-        bb_: pymunk.Body = world.bones[j.b].body
-        a0 = j.angle0
-        return lambda: normalise((bb_.angle - ba.angle + a0) * _DEG)
-    raise KeyError(f"no sensor {kind!r} in a 2D world")
+def raw_angle(body: pymunk.Body) -> tuple[Callable[[Any], float], Any]:
+    """``(get, handle)`` with ``get(handle) == body.angle``, minus a Python property
+    call: the reader calls it on every control step. Falls back to the public
+    property if pymunk's internals (pinned 7.3.1) ever differ."""
+    try:
+        from pymunk._chipmunk_cffi import lib
+
+        return lib.cpBodyGetAngle, body._body
+    except (ImportError, AttributeError):  # pragma: no cover - another pymunk
+        return (lambda b: b.angle), body
 
 
-def reader(world: World, keys: Sequence[SensorKey]) -> Callable[[], list[float | bool]]:
+def _source(world: World, keys: Sequence[SensorKey], env: dict[str, Any]) -> str:
+    """Straight-line Python for a reader of ``keys``, its constants put in ``env``.
+
+    The text holds only names made up here (``b0``, ``k0``, ``r0``, ...), integer
+    indices and fixed templates: no part name or number from a source file."""
+    lines: list[str] = []
+    handles: dict[int, str] = {}
+
+    def handle(bone: int) -> str:
+        if bone not in handles:
+            name = f"b{len(handles)}"
+            get, env[name] = raw_angle(world.bones[bone].body)
+            env["_ga"] = get
+            handles[bone] = name
+        return handles[bone]
+
+    out: list[str] = []
+    for n, (kind, part) in enumerate(keys):
+        r = f"r{n}"
+        if kind == "contact":
+            i = world.bone_index[part]
+            track_contact(world, i)
+            out.append(f"_c[{int(i)}] > 0")
+            continue
+        if kind == "elevation":
+            bb = world.bones[world.bone_index[part]]
+            env[f"k{n}"] = bb.heading0
+            angle = f"_ga({handle(world.bone_index[part])})"
+        elif kind == "angle":
+            j = world.joints[world.joint_index[part]]
+            env[f"k{n}"] = j.angle0
+            angle = f"_ga({handle(j.b)}) - _ga({handle(j.a)})"
+        else:
+            raise KeyError(f"no sensor {kind!r} in a 2D world")
+        # remainder() raises on inf (only an exploding world has one; simulate
+        # treats the error as the explosion it is); NaN reads 0.
+        lines.append(f"    {r} = _rem(({angle} + k{n}) * _DEG, 360.0)")
+        lines.append(f"    if {r} != {r}: {r} = 0.0")
+        lines.append(f"    elif {r} == -180.0: {r} = 180.0")
+        out.append(r)
+    params = ", ".join(f"{k}={k}" for k in env)
+    body = "\n".join(lines)
+    ret = ", ".join(out) + ("," if len(out) == 1 else "")
+    return f"def _read({params}):\n{body}\n    return ({ret})\n"
+
+
+def reader(world: World, keys: Sequence[SensorKey]) -> Callable[[], tuple[float | bool, ...]]:
     """A function returning the readings of ``keys``, in order, each time it is called.
 
-    Contact sensors start being tracked when the reader is made, so make it
-    before the first step.
+    It is generated straight-line code (one expression per sensor, every constant
+    bound as a default argument), because it runs on every control step and a
+    loop over per-sensor closures costs several times more. Contact sensors start
+    being tracked when the reader is made, so make it before the first step.
     """
-    getters = tuple(_getter(world, k) for k in keys)
-    if not getters:
-        return list
-    return lambda: [g() for g in getters]
+    if not keys:
+        return tuple
+    env: dict[str, Any] = {"_rem": math.remainder, "_DEG": _DEG, "_c": world.contacts}
+    source = _source(world, keys, env)
+    namespace: dict[str, Any] = {"__builtins__": {}, **env}
+    exec(compile(source, "<gpdsl sensor reader>", "exec"), namespace)  # noqa: S102
+    fn: Callable[[], tuple[float | bool, ...]] = namespace["_read"]
+    return fn
 
 
 def read(world: World, keys: Sequence[SensorKey]) -> dict[SensorKey, float | bool]:

@@ -20,12 +20,14 @@ Tick ``k`` happens at the first physics step whose time is at least ``k * every`
 
 Explosions: pymunk never raises when a simulation blows up; it drifts to huge
 values and then NaN. Every :data:`CHECK_EVERY` physics steps (and after the last)
-every bone's position, velocity and angular velocity is checked against
-:data:`POSITION_BOUND`, :data:`SPEED_BOUND` and :data:`SPIN_BOUND` with ``abs()``
-(``not abs(v) <= bound`` is also true for NaN). A failed check ends the evaluation
-with ``exploded=True`` and ``fitness`` = :data:`PENALTY`, lower than any fitness a
-sane run can reach (a sane centre of mass stays within the position bound);
-``distance`` is then the displacement at the last check that passed.
+every bone is checked with ``abs()`` (``not abs(v) <= bound`` is also true for
+NaN): its position against :data:`POSITION_BOUND`, and its kinetic energy against
+that of the bone moving at :data:`SPEED_BOUND` (one number bounds speed and spin).
+A sensor that reads an infinite angle ends the evaluation the same way. A failed
+check ends the evaluation with ``exploded=True`` and ``fitness`` =
+:data:`PENALTY`, lower than any fitness a sane run can reach (a sane centre of
+mass stays within the position bound); ``distance`` is then the displacement at
+the last check that passed, and a trajectory stops there too.
 
 Determinism: the same creature and controller give bit-identical results in one
 process and across processes: the world is built in declaration order, nothing
@@ -48,18 +50,16 @@ from gpdsl.world.sensors import SensorKey, reader
 from gpdsl.world.trajectory import Recorder
 
 __all__ = ["evaluate", "simulate", "EvalResult", "CompiledLike", "PENALTY",
-           "POSITION_BOUND", "SPEED_BOUND", "SPIN_BOUND", "CHECK_EVERY", "SEQUENCE_PERIOD"]
+           "POSITION_BOUND", "SPEED_BOUND", "CHECK_EVERY", "SEQUENCE_PERIOD"]
 
 #: Fitness of an evaluation whose physics exploded.
 PENALTY = -1.0e6
 #: cm from the origin; a sane ten-second animation stays far inside.
 POSITION_BOUND = 1.0e5
-#: cm/s (500 m/s).
+#: cm/s (500 m/s), applied to each bone's kinetic energy (speed and spin).
 SPEED_BOUND = 5.0e4
-#: rad/s (about 160 turns a second).
-SPIN_BOUND = 1.0e3
-#: Physics steps between explosion checks (1/12 s).
-CHECK_EVERY = 10
+#: Physics steps between explosion checks (1/4 s; the last step is always checked).
+CHECK_EVERY = 30
 #: Seconds per op-code of a sequence that does not declare ``every``.
 SEQUENCE_PERIOD = 0.25
 
@@ -109,24 +109,28 @@ def _tick_step(k: int, every: float, dt: float) -> int:
     return math.ceil(k * every / dt - 1e-9)
 
 
-def _sane(world: World) -> bool:
-    for b in world.bones:
-        body = b.body
-        p = body.position
-        v = body.velocity
-        if not (abs(p.x) <= POSITION_BOUND and abs(p.y) <= POSITION_BOUND
-                and abs(v.x) <= SPEED_BOUND and abs(v.y) <= SPEED_BOUND
-                and abs(body.angular_velocity) <= SPIN_BOUND):
-            return False
-    return True
+def _checker(world: World) -> Callable[[], float | None]:
+    """A function giving the centre of mass's x, or None if the world has exploded.
 
+    pymunk's kinetic energy is ``m v^2 + I w^2`` (no half): a bone is too fast when
+    it exceeds ``m * SPEED_BOUND^2``, the energy of the bone moving at the speed
+    bound, which bounds its speed and its spin in one call.
+    """
+    parts = tuple((b.body, b.mass, b.mass * SPEED_BOUND * SPEED_BOUND) for b in world.bones)
+    total = sum(m for _, m, _ in parts)
+    bound = POSITION_BOUND
 
-def _com_x(world: World) -> float:
-    m = x = 0.0
-    for b in world.bones:
-        m += b.mass
-        x += b.mass * b.body.position.x
-    return x / m
+    def check() -> float | None:
+        x = 0.0
+        for body, m, ke in parts:
+            p = body.position
+            # `not a <= b` is True for NaN as well
+            if not (abs(p.x) <= bound and abs(p.y) <= bound and body.kinetic_energy <= ke):
+                return None
+            x += m * p.x
+        return x / total
+
+    return check
 
 
 def simulate(world: World, controller: A.Controller | A.Sequence, *,
@@ -165,8 +169,10 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
         if compiled is None:
             from gpdsl.compile.codegen import compile as compile_controller
 
-            compiled = compile_controller(controller, creature)
-        ctl = compiled
+            # evaluate() has checked it already; the GA's trees are typed by construction.
+            compiled = compile_controller(controller, creature, check=False)
+        # The generated function itself when there is one: one call less per tick.
+        ctl = getattr(compiled, "states", compiled)
         order = {p.name: i for i, p in enumerate(creature.active)}
         if tuple(compiled.components) != tuple(order):
             raise ValueError("compiled controller's components do not match the creature")
@@ -175,7 +181,10 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
         per_step = controller.every is None
         codes, ncodes, moves = (), 0, []
 
-    start_x = _com_x(world)
+    check = _checker(world)
+    start_x = check()
+    if start_x is None:  # a creature drawn at absurd coordinates
+        start_x = 0.0
     good_x, good_t = start_x, 0.0
     exploded = False
     if rec is not None:
@@ -184,41 +193,64 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
     k = 0
     next_tick = 0
     prev: tuple[int, ...] = world.states()
-    next_check = CHECK_EVERY - 1
+    last = n - 1
+    next_check = min(CHECK_EVERY - 1, last)
     done = 0
-    for i in range(n):
+    i = -1
+    try:
         if per_step:
-            states = ctl(read())  # type: ignore[misc]
-            if states != prev:
-                for a, s in zip(acts, states):
-                    a.set(s)
-                prev = states
-        elif i == next_tick:
-            if ctl is not None:
-                states = ctl(read())
+            # The hot loop of tree controllers: kept free of anything per-tick.
+            for i in range(n):
+                states = ctl(read())  # type: ignore[misc]
                 if states != prev:
                     for a, s in zip(acts, states):
                         a.set(s)
                     prev = states
-            elif ncodes:
-                op = k % ncodes
-                move = moves[codes[op]]
-                if move is not None:
-                    move[0].set(move[1])
-            k += 1
-            next_tick = _tick_step(k, every, dt)
-        if pending:
-            poll_pending(world)
-        space_step(dt)
+                if pending:
+                    poll_pending(world)
+                space_step(dt)
+                if i == next_check:
+                    x = check()
+                    if x is None:
+                        exploded = True
+                        break
+                    good_x, good_t = x, (i + 1) * dt
+                    next_check = min(next_check + CHECK_EVERY, last)
+                if rec is not None and (i + 1) % substeps == 0:
+                    rec.record((i + 1) * dt, op)
+        else:
+            for i in range(n):
+                if i == next_tick:
+                    if ctl is not None:
+                        states = ctl(read())
+                        if states != prev:
+                            for a, s in zip(acts, states):
+                                a.set(s)
+                            prev = states
+                    elif ncodes:
+                        op = k % ncodes
+                        move = moves[codes[op]]
+                        if move is not None:
+                            move[0].set(move[1])
+                    k += 1
+                    next_tick = _tick_step(k, every, dt)
+                if pending:
+                    poll_pending(world)
+                space_step(dt)
+                if i == next_check:
+                    x = check()
+                    if x is None:
+                        exploded = True
+                        break
+                    good_x, good_t = x, (i + 1) * dt
+                    next_check = min(next_check + CHECK_EVERY, last)
+                if rec is not None and (i + 1) % substeps == 0:
+                    rec.record((i + 1) * dt, op)
         done = i + 1
-        if i == next_check or done == n:
-            if not _sane(world):
-                exploded = True
-                break
-            good_x, good_t = _com_x(world), done * dt
-            next_check += CHECK_EVERY
-        if rec is not None and done % substeps == 0:
-            rec.record(done * dt, op)
+    except (ValueError, OverflowError):
+        # Only non-finite physics gets here (an angle of inf has no remainder).
+        exploded = True
+        done = max(i, 0)
 
     if exploded:
         distance = good_x - start_x
