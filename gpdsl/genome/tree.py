@@ -230,7 +230,7 @@ def _mutate(tree: A.Expr, rng: np.random.Generator, p_mut: float,
         return _mutate_node(node, rng, parts) if hits[k] else node
 
     child = A.fold(tree, step)
-    # Mutation keeps the tree's shape, so this holds whenever the parent fits;
+    # Mutation keeps size and depth, so this holds whenever the parent fits;
     # kept so every operator applies the limits by the same rule.
     return child if tree_fits(child, limits) or not tree_fits(tree, limits) else tree
 
@@ -260,10 +260,11 @@ def mutate_tree(tree: A.Expr, creature: A.Creature, rng: np.random.Generator,
       swaps its two operands, or both.
 
     A mutating node's children mutate (or not) on their own draws, before it.
-    Shape, depth, size and every node's type are kept, so the result is within
-    ``limits`` whenever ``tree`` is (an over-limit result would be replaced by
-    ``tree``, the corresponding parent). Returns ``tree`` itself when no node
-    mutates.
+    Size, depth, the root type and the multiset of node kinds (a sensor stays a
+    sensor of its kind, an operator stays in its signature or family) are kept:
+    only branches move, so the result is within ``limits`` whenever ``tree`` is
+    (an over-limit result would be replaced by ``tree``, the corresponding
+    parent). Returns ``tree`` itself when no node mutates.
     """
     _check_p(p_mut)
     return _mutate(tree, rng, p_mut, _parts(creature), limits)
