@@ -202,7 +202,7 @@ class ClawActuator:
             return False
         bb = world.bones[self.bone]
         p = bb.body.local_to_world(self.local)
-        if p.y - bb.radius > CLAW_REACH:
+        if not p.y - bb.radius <= CLAW_REACH:  # `not <=`: a NaN world never grips
             return False
         # Both anchors given: pymunk's one-pivot form converts the point back to
         # local coordinates in Python, twice the cost, and we know them already.

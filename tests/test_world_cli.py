@@ -1,0 +1,116 @@
+"""`gpdsl run`: every example plays; mistakes are located DslErrors, exit 1, no traceback."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from gpdsl.cli import main
+from tests.world_support import CREATURES, EXAMPLES, ROOT, example
+
+TWO = """\
+creature one {
+    bone a (0.0, 0.0) -> (10.0, 0.0)
+    bone b (10.0, 0.0) -> (20.0, 0.0)
+    joint j a.end b.start
+    spring s a.mid b.mid
+}
+
+creature two {
+    bone a (0.0, 0.0) -> (10.0, 0.0)
+    bone b (10.0, 0.0) -> (20.0, 0.0)
+    joint j a.end b.start
+    spring s a.mid b.mid
+}
+
+sequence hop for one every 0.2 {
+    s.contract s.stretch
+}
+
+controller think for two {
+    s = angle(j) / 10.0
+}
+"""
+
+
+def _cases() -> list[tuple[str, str]]:
+    return [(name, ctl.name) for name in EXAMPLES for ctl in example(name).controllers]
+
+
+@pytest.mark.parametrize(("name", "controller"), _cases())
+def test_every_example_controller_runs(name: str, controller: str, capsys) -> None:
+    path = os.path.join(CREATURES, f"{name}.gp")
+    assert main(["run", path, "--creature", name, "--controller", controller,
+                 "--seconds", "10", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["creature"] == name and out["controller"] == controller
+    assert out["exploded"] is False and out["steps"] == 1200
+    if name == "walker":
+        assert out["distance"] > 0
+
+
+def test_run_subprocess_prints_fitness() -> None:
+    path = os.path.join(CREATURES, "walker.gp")
+    proc = subprocess.run([sys.executable, "-m", "gpdsl.cli", "run", path, "--controller",
+                           "march", "--seconds", "2"], capture_output=True, text=True,
+                          cwd=ROOT, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert lines[0].startswith("fitness: ")
+    assert lines[1].startswith("distance: ") and lines[1].endswith("cm in 2 s")
+    assert lines[2] == "exploded: no"
+
+
+@pytest.fixture
+def two(tmp_path: Path) -> Path:
+    path = tmp_path / "two.gp"
+    path.write_text(TWO)
+    return path
+
+
+@pytest.mark.parametrize(("args", "where", "message"), [
+    (["--controller", "nope"], "1:1", "no controller 'nope' in this file; controllers here: "
+                                      "'hop', 'think'"),
+    (["--controller", "one"], "1:1", "'one' is a creature, not a controller"),
+    (["--controller", "hop", "--creature", "three"], "1:1",
+     "no creature 'three' in this file; creatures here: 'one', 'two'"),
+    (["--controller", "hop", "--creature", "think"], "19:1", "'think' is a controller, not "
+                                                              "a creature"),
+    (["--controller", "hop", "--creature", "two"], "15:1",
+     "sequence 'hop' is written for creature 'one', not 'two'"),
+    (["--controller", "think", "--creature", "one"], "19:1",
+     "controller 'think' is written for creature 'two', not 'one'"),
+])
+def test_name_errors_are_located(two: Path, args: list[str], where: str, message: str) -> None:
+    proc = subprocess.run([sys.executable, "-m", "gpdsl.cli", "run", str(two), *args],
+                          capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert proc.returncode == 1
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr.startswith(f"{two}:{where}: error: {message}")
+    assert "^" in proc.stderr  # the source line and a caret
+
+
+def test_errors_in_the_file_itself(tmp_path: Path, capsys) -> None:
+    bad = tmp_path / "bad.gp"
+    bad.write_text(TWO.replace("angle(j)", "angle(a)"))
+    assert main(["run", str(bad), "--controller", "think"]) == 1
+    err = capsys.readouterr().err
+    assert f"{bad}:20:9:" in err and "angle expects a joint" in err
+
+
+def test_the_right_pair_runs(two: Path, capsys) -> None:
+    assert main(["run", str(two), "--controller", "think", "--seconds", "0.5"]) == 0
+    assert "exploded: no" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("seconds", ["0", "-1", "nan", "inf", "abc", "4000"])
+def test_bad_seconds_is_a_usage_error(two: Path, seconds: str, capsys) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["run", str(two), "--controller", "hop", "--seconds", seconds])
+    assert exc.value.code == 2
+    assert "seconds" in capsys.readouterr().err
