@@ -317,3 +317,28 @@ def test_any_creature_and_controller_evaluates_without_raising(data: st.DataObje
     json.loads(r.to_json())
     # And the same again: bit-identical.
     assert r == evaluate(creature, ctl, 0.5, trajectory=r.trajectory is not None)
+
+
+def test_periods_shorter_than_a_step_tick_every_step() -> None:
+    m = module(PLAY.replace("every 0.25", "every 0.000001").replace("every 0.5", "every 1e-9"))
+    toy = m.creature("toy")
+    r = evaluate(toy, m.find("beat"), 0.5, trajectory=True)
+    # one op-code per physics step: after 2 steps (one frame) op 1 is playing
+    assert [f["op"] for f in r.trajectory["frames"][1:4]] == [1, 0, 2]
+    counting = _Counting(compile_controller(m.find("steady"), toy))
+    simulate(build(toy), m.find("steady"), compiled=counting, seconds=0.5)
+    assert counting.calls == 60
+
+
+@pytest.mark.parametrize("seconds", [math.nan, math.inf, -1.0])
+def test_bad_seconds_raise_value_error(seconds: float) -> None:
+    m = module(PLAY)
+    with pytest.raises(ValueError, match="seconds"):
+        evaluate(m.creature("toy"), m.find("beat"), seconds)
+
+
+def test_creature_beyond_the_position_bound_counts_as_exploded() -> None:
+    m = module(PLAY.replace("(0.0, 20.0) -> (40.0, 20.0)", "(0.0, 2e5) -> (40.0, 2e5)")
+               .replace("(40.0, 20.0) -> (80.0, 20.0)", "(40.0, 2e5) -> (80.0, 2e5)"))
+    r = evaluate(m.creature("toy"), m.find("beat"))
+    assert r.exploded and r.fitness == PENALTY and r.steps == 0 and r.distance == 0.0

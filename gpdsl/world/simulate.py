@@ -16,7 +16,8 @@ record one frame per 1/60 s. Playback of the two genotypes:
   at t = 0 and looping from the start when the list ends. A "nothing" op-code keeps
   the current states; an empty sequence does nothing.
 
-Tick ``k`` happens at the first physics step whose time is at least ``k * every``.
+Tick ``k`` happens at the first physics step whose time is at least ``k * every``;
+a period shorter than one physics step means a tick every step.
 
 Explosions: pymunk never raises when a simulation blows up; it drifts to huge
 values and then NaN. Every :data:`CHECK_EVERY` physics steps (and after the last)
@@ -144,6 +145,8 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
     creature = world.creature
     if seconds is None:
         seconds = creature.setting("duration")
+    if not (math.isfinite(seconds) and seconds >= 0):
+        raise ValueError(f"seconds must be finite and non-negative, found {seconds!r}")
     dt = world.dt
     n = max(0, round(seconds / dt))
     acts = world.actuators
@@ -154,7 +157,8 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
 
     op: int | None = None  # index into the sequence of the op-code playing
     if isinstance(controller, A.Sequence):
-        every = controller.every or SEQUENCE_PERIOD
+        # A period shorter than a physics step plays one op-code per step.
+        every = max(controller.every or SEQUENCE_PERIOD, dt)
         # code -> (actuator, state index); None for "nothing"
         moves: list[tuple[Any, int] | None] = [None] * (controller.table.nop + 1)
         names = {p.name: i for i, p in enumerate(creature.active)}
@@ -163,7 +167,7 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
         codes = controller.codes
         ncodes = len(codes)
         per_step = False
-        read: Callable[[], list[Any]] = list
+        read: Callable[[], tuple[Any, ...]] = tuple
         ctl: Callable[[Sequence[Any]], tuple[int, ...]] | None = None
     else:
         if compiled is None:
@@ -178,15 +182,17 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
             raise ValueError("compiled controller's components do not match the creature")
         read = reader(world, compiled.sensors)
         every = controller.every or dt
-        per_step = controller.every is None
+        per_step = every <= dt  # no period, or one shorter than a physics step
         codes, ncodes, moves = (), 0, []
 
     check = _checker(world)
-    start_x = check()
-    if start_x is None:  # a creature drawn at absurd coordinates
-        start_x = 0.0
+    start = check()
+    # A creature drawn beyond the position bound has exploded before it started.
+    exploded = start is None
+    start_x = 0.0 if start is None else start
+    if exploded:
+        n = 0
     good_x, good_t = start_x, 0.0
-    exploded = False
     if rec is not None:
         rec.record(0.0, op)
 
