@@ -342,3 +342,32 @@ def test_creature_beyond_the_position_bound_counts_as_exploded() -> None:
                .replace("(40.0, 20.0) -> (80.0, 20.0)", "(40.0, 2e5) -> (80.0, 2e5)"))
     r = evaluate(m.creature("toy"), m.find("beat"))
     assert r.exploded and r.fitness == PENALTY and r.steps == 0 and r.distance == 0.0
+
+
+@settings(max_examples=examples(300), suppress_health_check=[HealthCheck.too_slow])
+@given(st.data())
+def test_sequence_frames_follow_the_opcodes(data: st.DataObject) -> None:
+    """Every frame's states are the fold of the op-codes played so far, looping,
+    "nothing" keeping states; a claw holds only while it is set to grip."""
+    creature = data.draw(strategies.creatures(max_bones=3))
+    seq = data.draw(strategies.sequences(creature, max_length=12))
+    r = evaluate(creature, seq, 1.0, trajectory=True)
+    if r.exploded:
+        return
+    every = seq.every or SEQUENCE_PERIOD
+    table = seq.table
+    index = {p.name: i for i, p in enumerate(creature.active)}
+    states = [1] * len(creature.active)
+    played = 0
+    for f in r.trajectory["frames"][1:]:
+        done = round(f["t"] * 120)
+        while seq.codes and math.ceil(played * every * 120 - 1e-9) < done:
+            code = seq.codes[played % len(seq.codes)]
+            if code != table.nop:
+                cmd = table.commands[code]
+                states[index[cmd.component]] = cmd.index
+            played += 1
+        assert f["states"] == states
+        assert f["op"] == ((played - 1) % len(seq.codes) if seq.codes else None)
+        for i in f["held"]:
+            assert creature.active[i].kind == "claw" and f["states"][i] == 0

@@ -32,7 +32,8 @@ if TYPE_CHECKING:
 
 __all__ = ["track_contact", "reader", "read", "normalise", "raw_angle", "SensorKey"]
 
-SensorKey = tuple[str, str]
+#: (kind, part name), the project's sensor key (the same type as the compiler's).
+SensorKey = tuple[str, ...]
 
 _DEG = 180.0 / math.pi
 

@@ -170,17 +170,19 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
         read: Callable[[], tuple[Any, ...]] = tuple
         ctl: Callable[[Sequence[Any]], tuple[int, ...]] | None = None
     else:
+        tree: CompiledLike
         if compiled is None:
             from gpdsl.compile.codegen import compile as compile_controller
 
             # evaluate() has checked it already; the GA's trees are typed by construction.
-            compiled = compile_controller(controller, creature, check=False)
+            tree = compile_controller(controller, creature, check=False)
+        else:
+            tree = compiled
         # The generated function itself when there is one: one call less per tick.
-        ctl = getattr(compiled, "states", compiled)
-        order = {p.name: i for i, p in enumerate(creature.active)}
-        if tuple(compiled.components) != tuple(order):
+        ctl = getattr(tree, "states", tree)
+        if tuple(tree.components) != tuple(p.name for p in creature.active):
             raise ValueError("compiled controller's components do not match the creature")
-        read = reader(world, compiled.sensors)
+        read = reader(world, tree.sensors)
         every = controller.every or dt
         per_step = every <= dt  # no period, or one shorter than a physics step
         codes, ncodes, moves = (), 0, []
