@@ -15,7 +15,7 @@ import argparse
 import math
 from typing import Any
 
-from gpdsl.errors import DslError
+from gpdsl.errors import DslError, Pos
 
 __all__ = ["register", "resolve"]
 
@@ -55,7 +55,9 @@ def resolve(module: Any, controller: str, creature: str | None) -> tuple[Any, An
     def error(message: str, pos: Any) -> DslError:
         return DslError.at(message, pos, module.filename, module.source)
 
-    first = module.decls[0].pos if module.decls else None
+    # A name found nowhere has no place of its own: point at the first declaration
+    # (or the top of an empty file).
+    first = module.decls[0].pos if module.decls else Pos(1, 1)
     ctl = module.find(controller)
     if not isinstance(ctl, (A.Controller, A.Sequence)):
         if ctl is not None:
