@@ -302,7 +302,10 @@ class If(Expr):
 
     @property
     def type(self) -> Type:
-        return self.then.type
+        node: Expr = self.then
+        while isinstance(node, If):  # a loop, not recursion: if-chains can be deep
+            node = node.then
+        return node.type
 
     @property
     def children(self) -> tuple[Expr, ...]:

@@ -367,3 +367,66 @@ def format(node: object, width: int = WIDTH) -> str:
                          A.Setting)):
         return _part(node)
     raise TypeError(f"cannot format {type(node).__name__}")
+
+
+def flat_spans(tree: A.Expr) -> tuple[str, dict[A.Path, tuple[int, int]],
+                                       dict[A.Path, tuple[int, int]]]:
+    """The flat text of ``tree`` with, for every path, the character span of the
+    whole subtree and of the node's own token (operator, function name, ``if``,
+    or the leaf itself). The structural diff highlights changes with them."""
+    out: list[str] = []
+    length = 0
+    spans: dict[A.Path, tuple[int, int]] = {}
+    labels: dict[A.Path, tuple[int, int]] = {}
+    starts: dict[A.Path, int] = {}
+    # Work items: ("node", expr, path) | ("text", str, label_path | None)
+    #             | ("open", path) | ("close", path)
+    stack: list[tuple] = [("node", tree, ())]
+    while stack:
+        item = stack.pop()
+        tag = item[0]
+        if tag == "text":
+            _, text, label = item
+            if label is not None:
+                lead = len(text) - len(text.lstrip())
+                labels[label] = (length + lead, length + len(text.rstrip()))
+            out.append(text)
+            length += len(text)
+            continue
+        if tag == "open":
+            starts[item[1]] = length
+            continue
+        if tag == "close":
+            spans[item[1]] = (starts.pop(item[1]), length)
+            continue
+        _, node, path = item
+        kids = node.children
+        if not kids:
+            text = _leaf(node)
+            spans[path] = labels[path] = (length, length + len(text))
+            out.append(text)
+            length += len(text)
+            continue
+        parts: list[list[tuple]] = []
+        for i, k in enumerate(kids):
+            sub = [("node", k, (*path, i))]
+            if _needs_parens(node, i, k):
+                sub = [("text", "(", None), *sub, ("text", ")", None)]
+            parts.append(sub)
+        seq: list[tuple]
+        if isinstance(node, A.If):
+            seq = [("text", "if ", path), *parts[0], ("text", " then ", None), *parts[1],
+                   ("text", " else ", None), *parts[2]]
+        elif isinstance(node, A.Binary):
+            seq = [*parts[0], ("text", f" {node.op} ", path), *parts[1]]
+        elif node.op == "not":  # type: ignore[attr-defined]
+            seq = [("text", "not ", path), *parts[0]]
+        elif node.op == "-":  # type: ignore[attr-defined]
+            seq = [("text", "-", path), *parts[0]]
+        else:
+            seq = [("text", node.op, path), ("text", "(", None), *parts[0],  # type: ignore[attr-defined]
+                   ("text", ")", None)]
+        stack.append(("close", path))
+        stack.extend(reversed(seq))
+        stack.append(("open", path))
+    return "".join(out), spans, labels
