@@ -30,7 +30,7 @@ from collections.abc import Callable
 __all__ = [
     "MAX", "EXP_SAFE", "num", "truth", "finite", "actuator_state",
     "neg", "sin", "cos", "sqrt", "log", "exp",
-    "add", "sub", "mul", "div", "pow",
+    "add", "sub", "mul", "div", "pow", "pow_finite",
     "gt", "ge", "lt", "le", "and_", "or_", "xor", "not_",
     "UNARY", "BINARY",
 ]
@@ -179,6 +179,12 @@ def pow(a: float, b: float) -> float:  # noqa: A001 - the language's name for **
         a = num(a)
     if b - b:
         b = num(b)
+    return pow_finite(a, b)
+
+
+def pow_finite(a: float, b: float) -> float:
+    """:func:`pow` for finite operands (what compiled code calls: its operands
+    are always finite, so it skips the sanitising)."""
     try:
         return math.pow(a, b)
     except ValueError:  # a == 0 and b < 0, or a < 0 and b not integral
