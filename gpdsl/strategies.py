@@ -137,56 +137,70 @@ def sequences(creature: A.Creature, *, name: str = "evolved", max_length: int = 
     )
 
 
+_STYLES = ("p", "class_", "__dunder", "import")
+_CREATURE_NAMES = st.sampled_from(("c", "worm", "lambda", "__import__")) | names
+_WHERE = ("start", "mid", "end")
+
+
 @st.composite
 def _creature(draw: Any, name: str | None, max_bones: int) -> A.Creature:
-    cname = name or draw(st.sampled_from(["c", "worm", "lambda", "__import__"]) | names)
+    # Choices are drawn as small integers from cached strategies: building a
+    # fresh sampled_from per draw made creatures the slowest part of the suite.
+    def pick(n: int) -> int:
+        return draw(st.integers(0, n - 1)) if n > 1 else 0
+
+    cname = name or draw(_CREATURE_NAMES)
     n = draw(st.integers(1, max_bones))
     # Part names: short, unique, shrinking to a plain scheme; sometimes Python
     # keywords and dunder names, which are ordinary names in gpdsl.
-    style = draw(st.sampled_from(["p", "class_", "__dunder", "import"]))
-    counter = iter(range(10_000))
-    pool = (f"{style}{i}" for i in counter)
+    style = _STYLES[pick(len(_STYLES))]
+    pool = (f"{style}{i}" for i in range(10_000))
     bones: list[A.Bone] = []
     joints: list[A.Joint] = []
-    coord = st.integers(-200, 200).map(float)
     for i in range(n):
         if i == 0:
-            start = (draw(coord), draw(st.integers(10, 100).map(float)))
+            start = (float(draw(st.integers(-200, 200))), float(draw(st.integers(10, 100))))
         else:
             # Attach each new bone at the end or start of an earlier one: a tree body.
-            parent = draw(st.sampled_from(bones))
-            where = draw(st.sampled_from(("start", "end")))
+            parent = bones[pick(len(bones))]
+            where = ("start", "end")[pick(2)]
             start = parent.start if where == "start" else parent.end
         # Never zero length; shrinks to a 10 cm bone pointing along +x.
         dx = float(draw(st.integers(10, 200))) * (-1.0 if draw(st.booleans()) else 1.0)
         end = (start[0] + dx, start[1] + draw(st.integers(-50, 50)) / 2)
-        mass = draw(st.none() | st.sampled_from([0.5, 1.0, 2.0]))
+        mass = (None, 0.5, 1.0, 2.0)[pick(4)]
         bone = A.Bone(next(pool), start, end, mass=mass)
         if i > 0:
             joints.append(A.Joint(next(pool), A.Point(parent.name, where),
                                   A.Point(bone.name, "start"),
-                                  limit=draw(st.none() | st.just((-90.0, 90.0)))))
+                                  limit=(None, (-90.0, 90.0))[pick(2)]))
         bones.append(bone)
-    points = st.builds(A.Point, st.sampled_from([b.name for b in bones]),
-                       st.sampled_from(("start", "mid", "end")))
+
+    def point() -> A.Point:
+        return A.Point(bones[pick(len(bones))].name, _WHERE[pick(3)])
+
     active: list[A.Part] = []
     if n >= 2:
         for _ in range(draw(st.integers(0, 3))):
-            a, b = draw(st.lists(st.sampled_from([x.name for x in bones]), min_size=2,
-                                 max_size=2, unique=True))
-            active.append(A.Spring(next(pool), A.Point(a, "mid"), A.Point(b, "mid"),
-                                   stiffness=draw(st.none() | st.just(300.0))))
+            ia = pick(n)
+            ib = (ia + 1 + pick(n - 1)) % n
+            active.append(A.Spring(next(pool), A.Point(bones[ia].name, "mid"),
+                                   A.Point(bones[ib].name, "mid"),
+                                   stiffness=(None, 300.0)[pick(2)]))
     for _ in range(draw(st.integers(0, 3))):
-        active.append(A.Claw(next(pool), draw(points)))
+        active.append(A.Claw(next(pool), point()))
     if joints:
         for _ in range(draw(st.integers(0, 2))):
-            active.append(A.AngularSpring(next(pool), draw(st.sampled_from(joints)).name,
-                                          angles=draw(st.none() | st.just((-30.0, 0.0, 30.0)))))
+            active.append(A.AngularSpring(next(pool), joints[pick(len(joints))].name,
+                                          angles=(None, (-30.0, 0.0, 30.0))[pick(2)]))
         for _ in range(draw(st.integers(0, 2))):
-            active.append(A.Motor(next(pool), draw(st.sampled_from(joints)).name))
-    settings = [A.Setting(k, v) for k, v in (("floor_friction", 0.9),) if draw(st.booleans())]
-    body: list[A.Part] = [*bones, *joints, *draw(st.permutations(active)), *settings]
-    return A.Creature(cname, tuple(body))
+            active.append(A.Motor(next(pool), joints[pick(len(joints))].name))
+    # Shuffle the active parts (declaration order sets the op-code order).
+    shuffled: list[A.Part] = []
+    while active:
+        shuffled.append(active.pop(pick(len(active))))
+    settings = [A.Setting("floor_friction", 0.9)] if draw(st.booleans()) else []
+    return A.Creature(cname, (*bones, *joints, *shuffled, *settings))
 
 
 def creatures(*, name: str | None = None, max_bones: int = 5) -> st.SearchStrategy[A.Creature]:
