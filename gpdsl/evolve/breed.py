@@ -1,0 +1,160 @@
+"""Making a generation: the initial population, selection and variation.
+
+Everything here runs in the parent process and draws from the run's one
+``numpy.random.Generator``, in a fixed order, so a run depends only on its
+seed and options, never on how evaluation is spread over workers:
+
+* generation 0: the seed controllers (in the order given), then random
+  individuals (:func:`gpdsl.genome.ramped_half_and_half` for trees,
+  :func:`gpdsl.genome.random_sequence` for sequences);
+* later generations: first the ``elitism`` best of the previous one
+  (highest fitness first, earlier index on a tie), unchanged; then pairs of
+  tournament winners until the population is full. For each pair, in this
+  order: mom's tournament, dad's tournament, one draw for crossover; if
+  crossed, the operator's draws, then one draw per child for mutation (and the
+  mutation's draws); if not crossed, mom's mutation, then dad's. When one slot
+  is left, the pair's second child is made (the draws happen) and dropped.
+
+Tournament: ``k`` contestants drawn uniformly *with replacement*; the fittest
+wins, the first drawn on a tie (so no bias towards low indices).
+
+Genotypes are kept normalised: named :data:`KEY_NAME`, without comments, trees
+in the creature's active-component order. Then the canonical text
+(``gpdsl.format``) of two equal genotypes is equal, which is what the
+evaluation cache keys on and what is sent to workers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gpdsl.evolve.options import Options
+from gpdsl.genome.generate import ramped_half_and_half, random_sequence
+from gpdsl.genome.sequence import cross_sequences, mutate_sequence
+from gpdsl.genome.tree import cross_controllers, mutate_controller
+from gpdsl.syntax import ast as A
+from gpdsl.syntax.printer import format
+
+__all__ = ["Individual", "KEY_NAME", "normalise", "canonical", "genotype_size",
+           "initial_population", "next_generation", "tournament", "elite_order"]
+
+#: The fixed name genotypes carry in memory, in cache keys and on the wire.
+KEY_NAME = "genotype"
+
+Genotype = A.Controller | A.Sequence
+
+
+@dataclass(slots=True)
+class Individual:
+    """One member of a generation. ``text`` is the canonical source of
+    ``genotype`` (named :data:`KEY_NAME`): cache key, wire format and, renamed,
+    its entry in the population file."""
+
+    name: str
+    genotype: Genotype
+    text: str
+    op: str
+    parents: tuple[str, ...]
+    seed_controller: str | None = None
+    fitness: float = float("nan")
+    exploded: bool = False
+
+
+def normalise(genotype: Genotype, creature: A.Creature) -> Genotype:
+    """The genotype as the engine keeps it (see the module notes)."""
+    if isinstance(genotype, A.Sequence):
+        return A.Sequence(KEY_NAME, creature.name, A.OpTable.of(creature), genotype.codes,
+                          genotype.every)
+    assigns = tuple(A.Assign(p.name, genotype.tree(p.name)) for p in creature.active)
+    return A.Controller(KEY_NAME, creature.name, assigns, genotype.every)
+
+
+def canonical(genotype: Genotype) -> str:
+    return format(genotype)
+
+
+def genotype_size(genotype: Genotype) -> int:
+    """Nodes over all trees of a controller, or op-codes of a sequence."""
+    if isinstance(genotype, A.Sequence):
+        return len(genotype.codes)
+    return sum(A.size(a.expr) for a in genotype.assigns)
+
+
+def _make(name: str, genotype: Genotype, op: str, parents: tuple[str, ...],
+          creature: A.Creature, seed: str | None = None) -> Individual:
+    g = normalise(genotype, creature)
+    return Individual(name, g, canonical(g), op, parents, seed)
+
+
+def initial_population(creature: A.Creature, genome: str, seeds: list[Genotype],
+                       options: Options, rng: np.random.Generator,
+                       names: list[str]) -> list[Individual]:
+    """Generation 0: the seed controllers, then random individuals."""
+    pop = [_make(names[i], s, "seed", (), creature, s.name) for i, s in enumerate(seeds)]
+    n = options.population - len(pop)
+    limits = options.limits
+    randoms: list[Genotype]
+    if genome == "tree":
+        randoms = list(ramped_half_and_half(
+            creature, rng, n, options.init_min_depth, options.init_max_depth,
+            every=options.every, limits=limits))
+    else:
+        randoms = [random_sequence(creature, rng, 1, options.init_length,
+                                   every=options.every, limits=limits) for _ in range(n)]
+    for g in randoms:
+        pop.append(_make(names[len(pop)], g, "random", (), creature))
+    return pop
+
+
+def tournament(fitness: np.ndarray, k: int, rng: np.random.Generator) -> int:
+    """Index of the winner of a ``k``-tournament (see the module notes)."""
+    picks = rng.integers(len(fitness), size=k)
+    return int(picks[int(np.argmax(fitness[picks]))])
+
+
+def elite_order(fitness: np.ndarray) -> list[int]:
+    """Indices by decreasing fitness, earlier index first on a tie."""
+    return sorted(range(len(fitness)), key=lambda i: (-float(fitness[i]), i))
+
+
+def next_generation(previous: list[Individual], creature: A.Creature, options: Options,
+                    rng: np.random.Generator, names: list[str]) -> list[Individual]:
+    """The next population from an evaluated one (see the module notes)."""
+    fitness = np.array([ind.fitness for ind in previous], dtype=float)
+    n = options.population
+    limits = options.limits
+    out: list[Individual] = []
+    for i in elite_order(fitness)[:options.elitism]:
+        p = previous[i]
+        out.append(Individual(names[len(out)], p.genotype, p.text, "elite", (p.name,)))
+
+    def mutate(g: Genotype) -> Genotype:
+        if isinstance(g, A.Sequence):
+            return mutate_sequence(g, rng, limits)
+        return mutate_controller(g, creature, rng, options.p_mut, limits)
+
+    while len(out) < n:
+        mom = previous[tournament(fitness, options.tournament, rng)]
+        dad = previous[tournament(fitness, options.tournament, rng)]
+        made: list[tuple[Genotype, str, tuple[str, ...]]] = []
+        if rng.random() < options.crossover_rate:
+            if isinstance(mom.genotype, A.Sequence):
+                assert isinstance(dad.genotype, A.Sequence)
+                bro, sis = cross_sequences(mom.genotype, dad.genotype, rng, limits)
+            else:
+                assert isinstance(dad.genotype, A.Controller)
+                bro, sis = cross_controllers(mom.genotype, dad.genotype, rng, limits)
+            for child, parents in ((bro, (mom.name, dad.name)), (sis, (dad.name, mom.name))):
+                if rng.random() < options.mutation_rate:
+                    made.append((mutate(child), "crossover+mutation", parents))
+                else:
+                    made.append((child, "crossover", parents))
+        else:
+            made.append((mutate(mom.genotype), "mutation", (mom.name,)))
+            made.append((mutate(dad.genotype), "mutation", (dad.name,)))
+        for child, op, parents in made:
+            if len(out) < n:
+                out.append(_make(names[len(out)], child, op, parents, creature))
+    return out

@@ -1,0 +1,237 @@
+"""``gpdsl evolve``: evolve controllers for a creature and write a run directory.
+
+::
+
+    gpdsl evolve FILE --creature NAME --genome tree|sequence [options]
+    gpdsl evolve --resume DIR [--workers N] [--executor ...] [--generations N]
+
+Mistakes in the program or the seed controllers are located
+:class:`~gpdsl.errors.DslError` (exit 1); an unusable ``--out``, ``--resume``
+or executor is a :class:`~gpdsl.evolve.rundir.RunError` (exit 1); option values
+that make no sense are usage errors (exit 2). All of them are found before the
+run directory is created. numpy, pymunk and rich load only when the command runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+import sys
+from pathlib import Path
+from typing import Any
+
+__all__ = ["register", "OPTION_FLAGS"]
+
+#: Options of the run (fields of gpdsl.evolve.options.Options) and their flags.
+OPTION_FLAGS: dict[str, str] = {
+    "population": "--population", "generations": "--generations", "seed": "--seed",
+    "crossover_rate": "--crossover-rate", "mutation_rate": "--mutation-rate",
+    "p_mut": "--p-mut", "tournament": "--tournament", "elitism": "--elitism",
+    "max_depth": "--max-depth", "max_size": "--max-size", "max_length": "--max-length",
+    "init_min_depth": "--init-min-depth", "init_max_depth": "--init-max-depth",
+    "init_length": "--init-length", "seconds": "--seconds", "every": "--every",
+}
+
+
+def _integer(low: int) -> Any:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be at least {low}, found {value}")
+        return value
+    return parse
+
+
+def _probability(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be a probability between 0 and 1, found {text}")
+    return value
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number of seconds: {text!r}") from None
+    if not (math.isfinite(value) and 0 < value <= 3600):
+        raise argparse.ArgumentTypeError(f"must be between 0 and 3600 seconds, found {text}")
+    return value
+
+
+def _executor(text: str) -> str:
+    from gpdsl.evolve.executors import parse_executor
+
+    try:
+        return parse_executor(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def register(subparsers: Any) -> None:
+    from gpdsl.evolve.options import Options
+
+    d = Options()
+    p = subparsers.add_parser(
+        "evolve", help="evolve controllers for a creature (a genetic algorithm)",
+        description="Evolve tree controllers or sequences of commands for a creature, "
+                    "writing a run directory (best.gp, populations, lineage, checkpoints).")
+    p.add_argument("file", nargs="?", metavar="FILE", help="the program (creature and "
+                   "seed controllers); optional with --resume")
+    p.add_argument("--creature", metavar="NAME", help="the creature to evolve for")
+    p.add_argument("--genome", choices=("tree", "sequence"),
+                   help="expression trees or sequences of commands")
+    run = p.add_argument_group("run")
+    run.add_argument("--population", type=_integer(1), metavar="N",
+                     help=f"individuals per generation (default {d.population})")
+    run.add_argument("--generations", type=_integer(1), metavar="N",
+                     help=f"generations, counting the initial one (default {d.generations})")
+    run.add_argument("--seed", type=_integer(0), metavar="N",
+                     help=f"seed of the random generator (default {d.seed})")
+    run.add_argument("--seed-controller", action="extend", nargs="+", metavar="NAME",
+                     dest="seed_controllers", help="hand-written controllers of FILE to "
+                     "put in the initial population (repeatable)")
+    run.add_argument("--out", metavar="DIR", help="the run directory (default "
+                     "runs/CREATURE-GENOME-seedSEED, numbered if it exists)")
+    run.add_argument("--resume", metavar="DIR", help="continue the run in DIR")
+    run.add_argument("--seconds", type=_seconds, metavar="S",
+                     help="simulated seconds per evaluation (default: the creature's "
+                          "duration, 10 s)")
+    run.add_argument("--every", type=_seconds, metavar="S",
+                     help="control period of random individuals (default: trees every "
+                          "physics step, sequences 0.25 s per op-code)")
+    ga = p.add_argument_group("genetic algorithm")
+    ga.add_argument("--crossover-rate", type=_probability, metavar="P",
+                    help=f"probability that a pair is crossed (default {d.crossover_rate})")
+    ga.add_argument("--mutation-rate", type=_probability, metavar="P",
+                    help="probability that a crossed child is also mutated; uncrossed "
+                         f"children are always mutated (default {d.mutation_rate})")
+    ga.add_argument("--p-mut", type=_probability, metavar="P",
+                    help=f"per-node mutation probability of trees (default {d.p_mut})")
+    ga.add_argument("--tournament", type=_integer(1), metavar="K",
+                    help=f"tournament size (default {d.tournament})")
+    ga.add_argument("--elitism", type=_integer(0), metavar="N",
+                    help=f"best individuals copied unchanged (default {d.elitism})")
+    ga.add_argument("--max-depth", type=_integer(1), metavar="N",
+                    help=f"deepest tree, in nodes (default {d.max_depth})")
+    ga.add_argument("--max-size", type=_integer(1), metavar="N",
+                    help=f"most nodes per tree (default {d.max_size})")
+    ga.add_argument("--max-length", type=_integer(1), metavar="N",
+                    help=f"longest sequence (default {d.max_length})")
+    ga.add_argument("--init-min-depth", type=_integer(1), metavar="N",
+                    help=f"ramped half-and-half from this depth (default {d.init_min_depth})")
+    ga.add_argument("--init-max-depth", type=_integer(1), metavar="N",
+                    help=f"... to this depth (default {d.init_max_depth})")
+    ga.add_argument("--init-length", type=_integer(1), metavar="N",
+                    help=f"initial sequences have 1..N op-codes (default {d.init_length})")
+    ex = p.add_argument_group("execution (does not change the result)")
+    ex.add_argument("--workers", type=_integer(1), metavar="N",
+                    help="processes of the pool (default: the usable CPUs; 1 evaluates in "
+                         "this process)")
+    ex.add_argument("--executor", type=_executor, metavar="process|dask://HOST:PORT",
+                    help="where evaluations run (default process)")
+    ex.add_argument("-q", "--quiet", action="store_true", help="print nothing (for scripts)")
+    p.set_defaults(func=_cmd_evolve, _parser=p)
+
+
+def _flags(message: str) -> str:
+    """Option field names in a message, spelled as the command-line flags."""
+    for key, flag in sorted(OPTION_FLAGS.items(), key=lambda kv: -len(kv[0])):
+        message = re.sub(rf"(?<![\w-]){key}(?!\w)", flag, message)
+    return message
+
+
+def _given(args: argparse.Namespace) -> dict[str, Any]:
+    return {k: getattr(args, k) for k in OPTION_FLAGS if getattr(args, k) is not None}
+
+
+def _check_resume(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
+    """Whatever is given with --resume must agree with the run."""
+    from gpdsl.evolve import rundir as R
+
+    root = Path(args.resume)
+    run = R.read_run(root)
+    if args.out is not None:
+        parser.error("--resume DIR continues the run in DIR; --out does not apply")
+    for key, value in _given(args).items():
+        if key == "generations":
+            continue
+        if run["options"].get(key) != value:
+            parser.error(f"{OPTION_FLAGS[key]} {value} differs from the run's "
+                         f"{run['options'].get(key)!r}; a resumed run keeps its options")
+    if args.creature is not None and args.creature != run["creature"]:
+        parser.error(f"--creature {args.creature} differs from the run's {run['creature']!r}")
+    if args.genome is not None and args.genome != run["genome"]:
+        parser.error(f"--genome {args.genome} differs from the run's {run['genome']!r}")
+    if args.seed_controllers is not None and args.seed_controllers != run["seed_controllers"]:
+        parser.error("--seed-controller differs from the run's "
+                     f"{', '.join(run['seed_controllers']) or 'none'}")
+    if args.file is not None:
+        try:
+            text = Path(args.file).read_bytes()
+        except OSError as err:
+            raise R.RunError(f"cannot read: {err.strerror or err}", args.file, 0, 0) from None
+        if text != (root / "source.gp").read_bytes():
+            raise R.RunError(f"differs from the program the run was started with "
+                             f"({root / 'source.gp'})", args.file, 0, 0)
+
+
+def _cmd_evolve(args: argparse.Namespace) -> int:
+    parser: argparse.ArgumentParser = args._parser
+    if args.workers is not None and args.executor not in (None, "process"):
+        parser.error("--workers sizes the process pool; a Dask cluster has its own workers")
+    from gpdsl.evolve.engine import default_out, evolve, resume
+    from gpdsl.evolve.options import Options
+
+    progress = not args.quiet
+    if args.resume is not None:
+        _check_resume(args, parser)
+        target = Path(args.resume)
+        try:
+            result = resume(target, generations=args.generations, workers=args.workers,
+                            executor=args.executor, progress=progress)
+        except KeyboardInterrupt:
+            print(f"interrupted; continue with: gpdsl evolve --resume {target}",
+                  file=sys.stderr)
+            raise
+        return _finish(result, args, target)
+    if args.file is None or args.creature is None or args.genome is None:
+        missing = [f for f, v in (("FILE", args.file), ("--creature", args.creature),
+                                  ("--genome", args.genome)) if v is None]
+        parser.error(f"{', '.join(missing)} required (or --resume DIR)")
+    try:
+        options = Options(**_given(args))
+    except ValueError as err:
+        parser.error(_flags(str(err)))
+    target = Path(args.out) if args.out is not None else default_out(
+        args.creature, args.genome, options.seed)
+    try:
+        result = evolve(args.file, args.creature, args.genome,
+                        seed_controllers=args.seed_controllers or (), out=target,
+                        workers=args.workers, executor=args.executor, progress=progress,
+                        options=options)
+    except ValueError as err:  # e.g. more seed controllers than the population holds
+        if target.exists():
+            raise
+        parser.error(_flags(str(err)))
+    except KeyboardInterrupt:
+        if target.exists():
+            print(f"interrupted; continue with: gpdsl evolve --resume {target}",
+                  file=sys.stderr)
+        raise
+    return _finish(result, args, target)
+
+
+def _finish(result: Any, args: argparse.Namespace, target: Path) -> int:
+    if not args.quiet:
+        print(f"best fitness {result.best_fitness:.6g} ({result.best_name}, generation "
+              f"{result.best_generation}) after {result.generations} generations: "
+              f"{target / 'best.gp'}")
+    return 0

@@ -1,0 +1,481 @@
+"""The evolution engine: a generational GA over typed genotypes (seed chapter 6).
+
+:func:`evolve` starts a run, :func:`resume` continues one; both write the run
+directory described in :mod:`gpdsl.evolve.rundir` as they go.
+
+**Determinism.** One ``numpy.random.Generator`` (PCG64, seeded with ``seed``)
+makes every genetic decision, in the parent process, in the fixed order of
+:mod:`gpdsl.evolve.breed`; evaluation is a pure function of (creature,
+genotype, seconds) and its results are taken in submission order. So the same
+file, options and seed give the same run whatever the executor and the number
+of workers, and the run directory is byte-identical except ``timing.jsonl``.
+
+**Checkpoints.** After every generation the engine writes, in this order, the
+population, its lineage, ``generations.jsonl``, ``timing.jsonl``, ``best.gp``
+(when it improved) and last ``checkpoint.json``: generation number, the
+generator's ``bit_generator.state`` (a JSON dict; never a pickle) and the best
+so far. Each file is replaced atomically, so whenever a run is killed the
+checkpoint names a generation whose files are complete; :func:`resume` reloads
+that population from its source text, restores the generator and redoes the
+unfinished generation, which rewrites every file it had touched with the same
+bytes. The resumed run therefore ends byte-identical to an uninterrupted one.
+
+**Cache.** Identical genotypes are not simulated twice: results are remembered
+by a 128-bit BLAKE2b digest of the canonical source (``gpdsl.format`` of the
+genotype under a fixed name) for the genotypes of the last
+:data:`CACHE_GENERATIONS` generations, which is where repeats come from
+(elites, unchanged copies, crossovers without a compatible edge, mutations that
+hit no node) and duplicates within a generation. Bounding it keeps memory flat
+however long a run goes; the window is rebuilt from the population files on
+resume, so hit counts are the same too.
+"""
+
+from __future__ import annotations
+
+import collections
+import concurrent.futures as cf
+import hashlib
+import math
+import os
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gpdsl.errors import DslError
+from gpdsl.evolve import rundir as R
+from gpdsl.evolve.breed import (
+    Individual, genotype_size, initial_population, next_generation, normalise,
+)
+from gpdsl.evolve.executors import Evaluator, Result, open_evaluator
+from gpdsl.evolve.options import GENOMES, Options
+from gpdsl.evolve.progress import NullReporter, Reporter, RichReporter
+from gpdsl.syntax import ast as A
+from gpdsl.syntax.printer import format
+
+__all__ = ["evolve", "resume", "RunResult", "CACHE_GENERATIONS", "default_out", "prepare"]
+
+#: Generations whose genotypes the evaluation cache remembers.
+CACHE_GENERATIONS = 2
+
+Genotype = A.Controller | A.Sequence
+OnGeneration = Callable[[dict[str, Any]], None]
+
+
+@dataclass(frozen=True, slots=True)
+class RunResult:
+    """What a finished (or already complete) run reports."""
+
+    rundir: Path
+    generations: int  # generations finished
+    best_name: str
+    best_generation: int
+    best_fitness: float
+
+
+@dataclass(frozen=True, slots=True)
+class _Setup:
+    source_text: str
+    source_name: str
+    creature: A.Creature
+    genome: str
+    seeds: tuple[Genotype, ...]
+
+
+def _digest(text: str) -> bytes:
+    return hashlib.blake2b(text.encode("utf-8"), digest_size=16).digest()
+
+
+def _names(decls: Iterable[Any]) -> str:
+    return ", ".join(f"'{d.name}'" for d in decls) or "none"
+
+
+def prepare(file: str | os.PathLike[str] | A.Module, creature: str, genome: str,
+            seed_controllers: Iterable[str] = ()) -> _Setup:
+    """Read, check and resolve everything a run needs from its program, raising a
+    located :class:`~gpdsl.errors.DslError` for any mistake, before anything is
+    written."""
+    from gpdsl.syntax.parser import load
+    from gpdsl.types import check
+
+    if genome not in GENOMES:
+        raise ValueError(f"genome must be 'tree' or 'sequence', found {genome!r}")
+    module = file if isinstance(file, A.Module) else load(file)
+    check(module)
+    text = module.source if module.source is not None else format(module)
+    filename = module.filename
+
+    def error(message: str, pos: Any) -> DslError:
+        return DslError.at(message, pos, filename, text)
+
+    first = module.decls[0].pos if module.decls else None
+    body = module.find(creature)
+    if not isinstance(body, A.Creature):
+        what = "" if body is None else f" ('{creature}' is a controller, not a creature)"
+        raise error(f"no creature '{creature}' in this file{what}; creatures here: "
+                    f"{_names(module.creatures)}", body.pos if body is not None else first)
+    want = A.Controller if genome == "tree" else A.Sequence
+    seeds: list[Genotype] = []
+    for name in seed_controllers:
+        decl = module.find(name)
+        if not isinstance(decl, (A.Controller, A.Sequence)):
+            what = "" if decl is None else f" ('{name}' is a creature)"
+            raise error(f"no controller '{name}' in this file{what}; controllers here: "
+                        f"{_names(module.controllers)}", decl.pos if decl else first)
+        kind = "sequence" if isinstance(decl, A.Sequence) else "controller"
+        if decl.creature != body.name:
+            raise error(f"seed {kind} '{name}' is written for creature '{decl.creature}', "
+                        f"not '{body.name}'", decl.pos)
+        if not isinstance(decl, want):
+            other = ("a sequence of commands" if kind == "sequence"
+                     else "a controller of expression trees")
+            raise error(f"seed {kind} '{name}' is {other}, but --genome {genome} evolves "
+                        f"{'expression trees' if genome == 'tree' else 'sequences of commands'}",
+                        decl.pos)
+        seeds.append(decl)
+    return _Setup(text, filename, body, genome, tuple(seeds))
+
+
+def default_out(creature: str, genome: str, seed: int, root: Path = Path("runs")) -> Path:
+    """``runs/CREATURE-GENOME-seedSEED``, or the first of ``...-2``, ``...-3``, ...
+    that does not exist yet."""
+    base = root / f"{creature}-{genome}-seed{seed}"
+    path, k = base, 1
+    while path.exists():
+        k += 1
+        path = base.with_name(f"{base.name}-{k}")
+    return path
+
+
+def _check_out(out: Path) -> None:
+    if R.is_run(out):
+        raise R.RunError("already holds a gpdsl run; continue it with --resume "
+                         f"{out}, or choose another --out", str(out), 0, 0)
+    if out.exists() and not (out.is_dir() and not any(out.iterdir())):
+        raise R.RunError("exists and is not a gpdsl run directory; choose another --out",
+                         str(out), 0, 0)
+
+
+def _create(out: Path, setup: _Setup, options: Options) -> None:
+    """Make the run directory with run.json and source.gp, all at once: built
+    under a temporary name next to it, then renamed into place."""
+    from gpdsl import __version__
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    import tempfile
+
+    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=R.TMP_PREFIX + out.name + "-"))
+    try:
+        run = {"format": R.FORMAT, "gpdsl": __version__, "source": setup.source_name,
+               "creature": setup.creature.name, "genome": setup.genome,
+               "options": options.to_json(),
+               "seed_controllers": [s.name for s in setup.seeds]}
+        R.write_text(tmp / "run.json", R.dumps(run) + "\n")
+        R.write_text(tmp / "source.gp", setup.source_text)
+        (tmp / "population").mkdir()
+        (tmp / "lineage").mkdir()
+        os.rename(tmp, out)  # replaces an empty directory, fails on anything else
+    except BaseException:
+        import shutil
+
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def _stats(g: int, pop: list[Individual]) -> dict[str, Any]:
+    f = [ind.fitness for ind in pop]
+    sizes = [genotype_size(ind.genotype) for ind in pop]
+    n = len(f)
+    mean = math.fsum(f) / n  # fsum: exact, the same on every machine
+    std = math.sqrt(math.fsum((x - mean) ** 2 for x in f) / n)
+    top = max(range(n), key=lambda i: (f[i], -i))
+    return {"generation": g, "best": f[top], "mean": mean, "std": std, "min": min(f),
+            "best_name": pop[top].name, "best_size": sizes[top],
+            "mean_size": math.fsum(sizes) / n, "evaluations": 0, "cache_hits": 0,
+            "exploded": sum(ind.exploded for ind in pop)}
+
+
+class _Run:
+    """One run in progress: its directory, generator, cache window and best."""
+
+    def __init__(self, rundir: Path, creature: A.Creature, genome: str, options: Options,
+                 evaluator: Evaluator, reporter: Reporter,
+                 on_generation: OnGeneration | None) -> None:
+        self.rundir, self.creature, self.genome = rundir, creature, genome
+        self.options, self.evaluator, self.reporter = options, evaluator, reporter
+        self.on_generation = on_generation
+        self.rng = np.random.default_rng(options.seed)
+        self.window: collections.deque[dict[bytes, Result]] = collections.deque(
+            maxlen=CACHE_GENERATIONS)
+        self.window_gens: collections.deque[int] = collections.deque(maxlen=CACHE_GENERATIONS)
+        self.best: dict[str, Any] | None = None
+
+    # -- evaluation ---------------------------------------------------------------
+    def _lookup(self, key: bytes) -> Result | None:
+        for entries in reversed(self.window):
+            hit = entries.get(key)
+            if hit is not None:
+                return hit
+        return None
+
+    def evaluate(self, g: int, pop: list[Individual]) -> tuple[int, int, float]:
+        keys = [_digest(ind.text) for ind in pop]
+        results: list[Result | None] = [self._lookup(k) for k in keys]
+        todo: list[int] = []
+        seen: set[bytes] = set()
+        for i, k in enumerate(keys):
+            if results[i] is None and k not in seen:
+                seen.add(k)
+                todo.append(i)
+        hits = len(pop) - len(todo)
+        self.reporter.start(g, self.options.generations, len(pop), hits)
+        t0 = time.perf_counter()
+        got = self.evaluator.evaluate([(pop[i].text, pop[i].genotype) for i in todo],
+                                      self.reporter.advance)
+        seconds = time.perf_counter() - t0
+        fresh: dict[bytes, Result] = {}
+        for i, (fitness, exploded) in zip(todo, got):
+            if not math.isfinite(fitness):  # never expected: the simulator scores blow-ups
+                from gpdsl.world.simulate import PENALTY
+
+                fitness, exploded = PENALTY, True
+            fresh[keys[i]] = (fitness, exploded)
+        entries: dict[bytes, Result] = {}
+        for i, k in enumerate(keys):
+            r = results[i] if results[i] is not None else fresh[k]
+            assert r is not None
+            pop[i].fitness, pop[i].exploded = r
+            entries[k] = r
+        self.window.append(entries)
+        self.window_gens.append(g)
+        return len(todo), hits, seconds
+
+    # -- writing ------------------------------------------------------------------
+    def _write_best(self, ind: Individual, g: int) -> None:
+        from gpdsl.compile.simplify import simplify
+        from gpdsl.world.simulate import evaluate
+
+        c = self.creature
+        g0 = ind.genotype
+        if isinstance(g0, A.Controller):
+            simple: Genotype = A.Controller(
+                "best", c.name, tuple(A.Assign(a.target, simplify(a.expr)) for a in g0.assigns),
+                g0.every)
+            plain: Genotype = A.Controller("best", c.name, g0.assigns, g0.every)
+        else:
+            simple = plain = A.Sequence("best", c.name, g0.table, g0.codes, g0.every)
+        note = "simplified with gpdsl.simplify"
+        if simple is not plain:
+            # simplify is exact, so this always holds; checked so best.gp never lies.
+            r = evaluate(c, simple, self.options.seconds)
+            if (r.fitness, r.exploded) != (ind.fitness, ind.exploded):  # pragma: no cover
+                simple, note = plain, "not simplified (the simplified form scored differently)"
+        lead = [f"# fitness: {ind.fitness!r} (generation {g}, individual {ind.name})",
+                f"# evolved by gpdsl evolve ({self.genome} genome, seed "
+                f"{self.options.seed}); {note}"]
+        if ind.exploded:
+            lead.append(R.EXPLODED_COMMENT)
+        if isinstance(simple, A.Controller):
+            decl: Genotype = A.Controller(simple.name, simple.creature, simple.assigns,
+                                          simple.every, leading=tuple(lead))
+        else:
+            decl = A.Sequence(simple.name, simple.creature, simple.table, simple.codes,
+                              simple.every, leading=tuple(lead))
+        R.write_text(self.rundir / "best.gp", format(A.Module((c, decl))))
+
+    def _rewrite_lines(self, name: str, g: int, line: str) -> None:
+        path = self.rundir / name
+        R.write_lines(path, R.read_lines(path)[:g] + [line])
+
+    def write(self, g: int, pop: list[Individual], stats: dict[str, Any],
+              timing: dict[str, Any]) -> None:
+        d = self.rundir
+        with R.atomic_file(R.population_path(d, g)) as f:
+            for i, ind in enumerate(pop):
+                if i:
+                    f.write("\n")
+                f.write(R.population_block(ind.text, ind.name, ind.fitness, ind.exploded))
+        with R.atomic_file(R.lineage_path(d, g)) as f:
+            for ind in pop:
+                entry: dict[str, Any] = {"name": ind.name, "op": ind.op,
+                                         "parents": list(ind.parents),
+                                         "fitness": ind.fitness, "exploded": ind.exploded}
+                if ind.seed_controller is not None:
+                    entry["seed_controller"] = ind.seed_controller
+                f.write(R.dumps(entry) + "\n")
+        self._rewrite_lines("generations.jsonl", g, R.dumps(stats))
+        self._rewrite_lines("timing.jsonl", g, R.dumps(timing))
+        top = next(ind for ind in pop if ind.name == stats["best_name"])
+        if self.best is None or top.fitness > self.best["fitness"]:
+            self._write_best(top, g)
+            self.best = {"name": top.name, "generation": g, "fitness": top.fitness}
+        checkpoint = {"format": R.CHECKPOINT_FORMAT, "generation": g,
+                      "rng": self.rng.bit_generator.state,
+                      "population": str(R.population_path(Path("."), g)),
+                      "names": [ind.name for ind in pop], "best": self.best,
+                      "cache": {"generations": list(self.window_gens)}}
+        R.write_text(d / "checkpoint.json", R.dumps(checkpoint) + "\n")
+
+    # -- the loop -------------------------------------------------------------------
+    def run(self, start: int, pop: list[Individual] | None, seeds: tuple[Genotype, ...]
+            ) -> RunResult:
+        opts = self.options
+        for g in range(start, opts.generations):
+            t0 = time.perf_counter()
+            names = [R.individual_name(g, i) for i in range(opts.population)]
+            if g == 0:
+                pop = initial_population(self.creature, self.genome, list(seeds), opts,
+                                         self.rng, names)
+            else:
+                assert pop is not None
+                pop = next_generation(pop, self.creature, opts, self.rng, names)
+            evaluations, hits, eval_seconds = self.evaluate(g, pop)
+            stats = _stats(g, pop)
+            stats["evaluations"], stats["cache_hits"] = evaluations, hits
+            rate = evaluations / eval_seconds if eval_seconds > 0 else 0.0
+            timing = {"generation": g, "seconds": time.perf_counter() - t0,
+                      "evaluation_seconds": eval_seconds, "evaluations": evaluations,
+                      "evaluations_per_second": rate, "workers": self.evaluator.workers,
+                      "executor": self.evaluator.description}
+            self.write(g, pop, stats, timing)
+            self.reporter.finish(stats, rate)
+            if self.on_generation is not None:
+                self.on_generation(stats)
+        assert self.best is not None
+        return RunResult(self.rundir, opts.generations, self.best["name"],
+                         self.best["generation"], self.best["fitness"])
+
+
+def _reporter(progress: bool | Reporter) -> Reporter:
+    if progress is True:
+        return RichReporter()
+    if progress is False or progress is None:
+        return NullReporter()
+    return progress
+
+
+def evolve(file: str | os.PathLike[str] | A.Module, creature: str, genome: str = "tree", *,
+           seed_controllers: Iterable[str] = (), out: str | os.PathLike[str] | None = None,
+           workers: int | None = None, executor: str | cf.Executor | None = None,
+           progress: bool | Reporter = False, on_generation: OnGeneration | None = None,
+           options: Options | None = None, **option_values: Any) -> RunResult:
+    """Evolve controllers of ``genome`` kind ("tree" or "sequence") for ``creature``
+    of the program ``file`` and write the run to ``out`` (default
+    :func:`default_out`).
+
+    GA options are :class:`~gpdsl.evolve.options.Options` fields, given as
+    ``options=`` or as keywords (``population=50, seed=3``). ``executor`` is
+    ``"process"`` (default), ``"dask://HOST:PORT"`` or any
+    :class:`concurrent.futures.Executor`; ``workers`` sizes the process pool (1:
+    evaluate in this process). ``progress=True`` draws a rich progress bar on
+    stderr; ``on_generation(stats)`` is called after each generation's checkpoint.
+
+    Raises :class:`~gpdsl.errors.DslError` (located) for mistakes in the program or
+    the seed controllers, :class:`~gpdsl.evolve.rundir.RunError` for an unusable
+    ``out`` or executor and ``ValueError`` for invalid options, all before anything
+    is written.
+    """
+    opts = (options or Options()).replace(**option_values) if option_values else (
+        options or Options())
+    seeds = list(seed_controllers)
+    setup = prepare(file, creature, genome, seeds)
+    if len(setup.seeds) > opts.population:
+        raise ValueError(f"{len(setup.seeds)} seed controllers do not fit in a population "
+                         f"of {opts.population}")
+    target = Path(out) if out is not None else default_out(creature, genome, opts.seed)
+    _check_out(target)
+    evaluator = open_evaluator(setup.creature, opts.seconds, executor=executor,
+                               workers=workers)
+    reporter: Reporter = NullReporter()
+    try:
+        _create(target, setup, opts)
+        reporter = _reporter(progress)
+        run = _Run(target, setup.creature, genome, opts, evaluator, reporter, on_generation)
+        return run.run(0, None, setup.seeds)
+    finally:
+        reporter.close()
+        evaluator.close()
+
+
+def _load_population(rundir: Path, g: int, creature: A.Creature) -> list[Individual]:
+    from gpdsl.evolve.breed import canonical
+
+    _, members = R.load_generation(rundir, g)
+    pop = []
+    for m in members:
+        genotype = normalise(m.genotype, creature)
+        pop.append(Individual(m.name, genotype, canonical(genotype), "", (),
+                              fitness=m.fitness, exploded=m.exploded))
+    return pop
+
+
+def resume(rundir: str | os.PathLike[str], *, generations: int | None = None,
+           workers: int | None = None, executor: str | cf.Executor | None = None,
+           progress: bool | Reporter = False,
+           on_generation: OnGeneration | None = None) -> RunResult:
+    """Continue the run in ``rundir`` from its last checkpoint (or from the start
+    when no generation had finished) with the options in its ``run.json``; it ends
+    exactly as an uninterrupted run would. ``generations`` may raise the number of
+    generations (``run.json`` is updated: the result is that of a run started with
+    the larger number); a run that is already complete is left as it is.
+    """
+    root = Path(rundir)
+    run = R.read_run(root)
+    try:
+        opts = Options.from_json(run["options"])
+    except (TypeError, ValueError) as err:
+        raise R.RunError(f"bad options: {err}", str(root / "run.json"), 0, 0) from None
+    checkpoint = R.read_checkpoint(root)
+    done = checkpoint["generation"] if checkpoint is not None else -1
+    if generations is not None and generations != opts.generations:
+        if generations < done + 1:
+            raise R.RunError(f"the run has finished {done + 1} generations already; "
+                             f"--generations {generations} would undo some", str(root), 0, 0)
+        opts = opts.replace(generations=generations)
+    setup = prepare(root / "source.gp", run["creature"], run["genome"],
+                    run["seed_controllers"])
+    evaluator = open_evaluator(setup.creature, opts.seconds, executor=executor,
+                               workers=workers)
+    reporter: Reporter = NullReporter()
+    try:
+        if opts.generations != Options.from_json(run["options"]).generations:
+            run["options"] = opts.to_json()
+            R.write_text(root / "run.json", R.dumps(run) + "\n")
+        R.clean_stale(root, done)
+        for name in ("generations.jsonl", "timing.jsonl"):
+            lines = R.read_lines(root / name)
+            if len(lines) > done + 1:
+                R.write_lines(root / name, lines[:done + 1])
+        reporter = _reporter(progress)
+        state = _Run(root, setup.creature, setup.genome, opts, evaluator, reporter,
+                     on_generation)
+        pop = None
+        if checkpoint is not None:
+            try:
+                state.rng.bit_generator.state = checkpoint["rng"]
+            except (TypeError, ValueError, KeyError) as err:
+                raise R.RunError(f"bad generator state: {err}",
+                                 str(root / "checkpoint.json"), 0, 0) from None
+            state.best = dict(checkpoint["best"])
+            for g in range(max(0, done - CACHE_GENERATIONS + 1), done + 1):
+                members = _load_population(root, g, setup.creature)
+                state.window.append({_digest(m.text): (m.fitness, m.exploded)
+                                     for m in members})
+                state.window_gens.append(g)
+                pop = members
+            assert pop is not None
+            if [m.name for m in pop] != checkpoint["names"]:
+                raise R.RunError(f"population/gen-{done:04d}.gp does not hold the "
+                                 "individuals the checkpoint names",
+                                 str(root / "checkpoint.json"), 0, 0)
+        if done + 1 >= opts.generations:
+            assert state.best is not None
+            return RunResult(root, done + 1, state.best["name"], state.best["generation"],
+                             state.best["fitness"])
+        return state.run(done + 1, pop, setup.seeds)
+    finally:
+        reporter.close()
+        evaluator.close()

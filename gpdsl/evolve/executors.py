@@ -1,0 +1,266 @@
+"""Where evaluations run: in-process, in a process pool, or on a Dask cluster.
+
+Every kind goes through the :class:`concurrent.futures.Executor` interface
+(``submit`` and futures), so any executor a user brings works too. What travels
+to a worker is text: the creature's canonical source and each genotype's
+canonical source. The worker parses them (with :func:`gpdsl.parse`, cached per
+creature text), type-checks the genotype against the creature, builds a fresh
+pymunk world and plays it. Why text and not objects: a pymunk space cannot be
+copied exactly mid-run, trees can be 10,000 levels deep (pickle recursion would
+fail on them), and source text is the one representation every part of gpdsl
+already round-trips exactly (``parse(format(x)) == x``, floats by ``repr``).
+
+Why results do not depend on the executor: an evaluation is a pure function of
+(creature, genotype, seconds) — the simulator reads no clock and iterates over
+no set — and all genetic decisions are made in the parent process. The
+evaluator maps results back in submission order, whatever order they finish in.
+
+Work is sent in small batches (:func:`batch_size`) so per-task overhead (a
+pickled call, a Dask scheduler round trip) is paid once per few simulations,
+while batches stay small enough to keep every worker busy to the end of a
+generation and to move the progress bar smoothly.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import functools
+import math
+import multiprocessing
+import os
+from collections.abc import Callable, Sequence
+from typing import Protocol
+
+from gpdsl.evolve.rundir import RunError
+from gpdsl.syntax import ast as A
+
+__all__ = [
+    "Result", "Evaluator", "InlineEvaluator", "ExecutorEvaluator", "open_evaluator",
+    "evaluate_texts", "usable_cpus", "batch_size", "parse_executor", "executor_label",
+]
+
+#: (fitness, exploded) of one evaluation.
+Result = tuple[float, bool]
+
+#: At most this many simulations per submitted task.
+MAX_BATCH = 8
+#: Aim for this many tasks per worker and generation (load balance at the end).
+TASKS_PER_WORKER = 4
+
+
+def usable_cpus() -> int:
+    """CPUs this process may run on (the affinity mask, not the machine's count)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def batch_size(n: int, workers: int) -> int:
+    return max(1, min(MAX_BATCH, math.ceil(n / (max(1, workers) * TASKS_PER_WORKER))))
+
+
+# --- the worker side ----------------------------------------------------------------
+
+@functools.lru_cache(maxsize=8)
+def _creature(creature_text: str, name: str) -> A.Creature:
+    from gpdsl.syntax.parser import parse
+    from gpdsl.types import check
+
+    creature = check(parse(creature_text, filename="<creature>")).creature(name)
+    if creature is None:
+        raise ValueError(f"the creature text sent has no creature {name!r}")
+    return creature
+
+
+def evaluate_texts(creature_text: str, name: str, texts: Sequence[str],
+                   seconds: float | None) -> list[Result]:
+    """Evaluate genotypes given as canonical source on the creature given as
+    canonical source: what every worker runs. Module-level, so any executor can
+    ship it by reference."""
+    from gpdsl.syntax.parser import parse
+    from gpdsl.world.simulate import evaluate
+
+    creature = _creature(creature_text, name)
+    out: list[Result] = []
+    for text in texts:
+        # A sequence's op-codes are resolved against a creature in the same text.
+        source = text + "\n" + creature_text if text.startswith("sequence") else text
+        decl = parse(source, filename="<genotype>").decls[0]
+        assert isinstance(decl, (A.Controller, A.Sequence))
+        r = evaluate(creature, decl, seconds)
+        out.append((r.fitness, r.exploded))
+    return out
+
+
+def _evaluate_asts(creature: A.Creature, genotypes: Sequence[A.Controller | A.Sequence],
+                   seconds: float | None) -> list[Result]:
+    from gpdsl.world.simulate import evaluate
+
+    out: list[Result] = []
+    for g in genotypes:
+        r = evaluate(creature, g, seconds)
+        out.append((r.fitness, r.exploded))
+    return out
+
+
+# --- the parent side ----------------------------------------------------------------
+
+class Evaluator(Protocol):
+    """Evaluates a batch of genotypes; results in the order given."""
+
+    workers: int
+    description: str
+
+    def evaluate(self, items: Sequence[tuple[str, A.Controller | A.Sequence]],
+                 done: Callable[[int], None]) -> list[Result]:
+        """``items`` are (canonical text, genotype) pairs; ``done(n)`` is called as
+        evaluations finish (from any thread)."""
+
+    def close(self) -> None: ...
+
+
+class InlineEvaluator:
+    """Evaluation in this process, on the ASTs themselves (no parsing): what
+    ``--workers 1`` uses. Same results as the others, since ``parse(format(x))
+    == x``."""
+
+    def __init__(self, creature: A.Creature, seconds: float | None) -> None:
+        self.creature, self.seconds = creature, seconds
+        self.workers = 1
+        self.description = "in-process"
+
+    def evaluate(self, items: Sequence[tuple[str, A.Controller | A.Sequence]],
+                 done: Callable[[int], None]) -> list[Result]:
+        out: list[Result] = []
+        for _, genotype in items:
+            out.extend(_evaluate_asts(self.creature, (genotype,), self.seconds))
+            done(1)
+        return out
+
+    def close(self) -> None:
+        pass
+
+
+class ExecutorEvaluator:
+    """Evaluation through any :class:`concurrent.futures.Executor`, sending text."""
+
+    def __init__(self, executor: cf.Executor, creature: A.Creature, seconds: float | None,
+                 workers: int, description: str, *, owned: bool,
+                 closer: Callable[[], None] | None = None) -> None:
+        from gpdsl.syntax.printer import format
+
+        self.executor = executor
+        self.creature_text = format(creature)
+        self.name = creature.name
+        self.seconds = seconds
+        self.workers = workers
+        self.description = description
+        self._owned = owned
+        self._closer = closer
+
+    def evaluate(self, items: Sequence[tuple[str, A.Controller | A.Sequence]],
+                 done: Callable[[int], None]) -> list[Result]:
+        texts = [t for t, _ in items]
+        size = batch_size(len(texts), self.workers)
+        futures: list[cf.Future[list[Result]]] = []
+        try:
+            for start in range(0, len(texts), size):
+                chunk = texts[start:start + size]
+                fut = self.executor.submit(evaluate_texts, self.creature_text, self.name,
+                                           chunk, self.seconds)
+                fut.add_done_callback(lambda f, n=len(chunk): done(n))
+                futures.append(fut)
+            out: list[Result] = []
+            for fut in futures:  # submission order, whatever the finishing order
+                out.extend((float(f), bool(e)) for f, e in fut.result())
+        except BaseException:
+            for fut in futures:
+                fut.cancel()
+            raise
+        if len(out) != len(texts):  # pragma: no cover - a broken executor
+            raise RuntimeError(f"executor returned {len(out)} results for {len(texts)}")
+        return out
+
+    def close(self) -> None:
+        if self._owned:
+            self.executor.shutdown(wait=True, cancel_futures=True)
+        if self._closer is not None:
+            self._closer()
+
+
+def parse_executor(text: str) -> str:
+    """Check an ``--executor`` value: ``process`` or ``dask://HOST:PORT`` (also
+    ``tcp://HOST:PORT``, Dask's own spelling). Returns it unchanged; ValueError
+    with a readable message otherwise."""
+    if text == "process":
+        return text
+    for scheme in ("dask://", "tcp://"):
+        if text.startswith(scheme):
+            host, sep, port = text[len(scheme):].rpartition(":")
+            if sep and host and port.isdigit() and 0 < int(port) < 65536:
+                return text
+            raise ValueError(f"expected {scheme}HOST:PORT, found {text!r}")
+    raise ValueError(f"unknown executor {text!r}; expected 'process' or dask://HOST:PORT")
+
+
+def _dask(address: str, creature: A.Creature, seconds: float | None) -> ExecutorEvaluator:
+    try:
+        from dask.distributed import Client
+    except ImportError:  # pragma: no cover - dask is in the test extra
+        raise RunError("the Dask executor needs dask[distributed] (pip install "
+                       "'dask[distributed]')", address, 0, 0) from None
+    tcp = "tcp://" + address.split("://", 1)[1]
+    try:
+        client = Client(tcp, timeout="10s", set_as_default=False)
+    except (OSError, TimeoutError) as err:
+        raise RunError(f"cannot connect to the Dask scheduler at {tcp}: {err}",
+                       address, 0, 0) from None
+    threads = sum(client.nthreads().values())
+    return ExecutorEvaluator(client.get_executor(pure=False), creature, seconds,
+                             max(1, threads), f"dask {tcp} ({threads} threads)",
+                             owned=False, closer=client.close)
+
+
+def open_evaluator(creature: A.Creature, seconds: float | None, *,
+                   executor: str | cf.Executor | None = None,
+                   workers: int | None = None) -> Evaluator:
+    """The evaluator for ``executor``:
+
+    * ``None`` or ``"process"``: a process pool of ``workers`` processes (default:
+      :func:`usable_cpus`), started with *spawn* (a fork would copy the parent's
+      threads and locks, the progress bar's among them); ``workers=1`` evaluates
+      in this process instead;
+    * ``"dask://HOST:PORT"``: the executor of a ``dask.distributed.Client``
+      connected to that scheduler (its workers are the cluster's);
+    * a :class:`concurrent.futures.Executor`: used as it is (``workers`` is then
+      only a hint for batch sizes), and not shut down afterwards.
+
+    Connection problems are a :class:`RunError` raised here, before a run
+    directory is created.
+    """
+    if isinstance(executor, cf.Executor):
+        n = workers or getattr(executor, "_max_workers", None) or usable_cpus()
+        return ExecutorEvaluator(executor, creature, seconds, n, type(executor).__name__,
+                                 owned=False)
+    if executor is None or executor == "process":
+        n = workers if workers is not None else usable_cpus()
+        if n < 1:
+            raise ValueError(f"workers must be at least 1, found {n}")
+        if n == 1:
+            return InlineEvaluator(creature, seconds)
+        pool = cf.ProcessPoolExecutor(max_workers=n,
+                                      mp_context=multiprocessing.get_context("spawn"))
+        return ExecutorEvaluator(pool, creature, seconds, n, f"{n} processes", owned=True)
+    address = parse_executor(executor)
+    return _dask(address, creature, seconds)
+
+
+def executor_label(executor: str | cf.Executor | None) -> str:
+    """How the executor is named in timing.jsonl."""
+    if executor is None:
+        return "process"
+    if isinstance(executor, str):
+        return executor
+    return type(executor).__name__
+

@@ -1,0 +1,119 @@
+"""Progress of a run on the terminal (rich), or nothing at all (``--quiet``).
+
+One bar per generation fills as evaluations finish (cache hits count at once),
+with the evaluations per second of this generation; when a generation is done
+a line stays behind with its best and mean fitness. Output goes to stderr, so a
+script can still read stdout. Nothing here affects the run's result.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Any, Protocol
+
+__all__ = ["Reporter", "NullReporter", "RichReporter"]
+
+
+class Reporter(Protocol):
+    def start(self, generation: int, generations: int, size: int, hits: int) -> None: ...
+    def advance(self, n: int) -> None: ...
+    def finish(self, stats: dict[str, Any], rate: float) -> None:
+        with self._lock:
+            self._best, self._mean = _num(stats["best"]), _num(stats["mean"])
+            if self._task is not None:
+                gen = self.progress.tasks[-1].fields["gen"] if self.progress.tasks else ""
+                self.progress.remove_task(self._task)
+                self._task = None
+            else:  # pragma: no cover - finish without start
+                gen = str(stats["generation"])
+            # A finished generation leaves one plain line above the live bar.
+            self.progress.console.print(
+                f"gen {gen}  best {self._best}  mean {self._mean}  "
+                f"evaluated {stats['evaluations']} (cached {stats['cache_hits']})  "
+                f"{rate:,.1f} evals/s", highlight=False)
+
+    def message(self, text: str) -> None: ...
+    def close(self) -> None: ...
+
+
+class NullReporter:
+    def start(self, generation: int, generations: int, size: int, hits: int) -> None:
+        pass
+
+    def advance(self, n: int) -> None:
+        pass
+
+    def finish(self, stats: dict[str, Any], rate: float) -> None:
+        pass
+
+    def message(self, text: str) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _num(x: float) -> str:
+    return f"{x:,.1f}" if abs(x) < 1e5 else f"{x:.3g}"
+
+
+class RichReporter:
+    """The rich progress bar. ``advance`` may be called from executor threads."""
+
+    def __init__(self) -> None:
+        from rich.console import Console
+        from rich.progress import (
+            BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
+        )
+
+        self.console = Console(stderr=True)
+        self.progress = Progress(
+            TextColumn("gen {task.fields[gen]}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("{task.fields[rate]} evals/s"),
+            TextColumn("best {task.fields[best]}  mean {task.fields[mean]}"),
+            TimeElapsedColumn(),
+            console=self.console, transient=False, redirect_stdout=False,
+            redirect_stderr=False,
+        )
+        self.progress.start()
+        self._task: Any = None
+        self._lock = threading.Lock()
+        self._done = 0
+        self._t0 = 0.0
+        self._best = "-"
+        self._mean = "-"
+
+    def start(self, generation: int, generations: int, size: int, hits: int) -> None:
+        with self._lock:
+            if self._task is not None:
+                self.progress.remove_task(self._task)
+            self._done = 0
+            self._t0 = time.perf_counter()
+            self._task = self.progress.add_task(
+                "", total=size, completed=hits, gen=f"{generation}/{generations - 1}",
+                rate="-", best=self._best, mean=self._mean)
+
+    def advance(self, n: int) -> None:
+        with self._lock:
+            self._done += n
+            elapsed = time.perf_counter() - self._t0
+            rate = f"{self._done / elapsed:,.1f}" if elapsed > 0 else "-"
+            self.progress.update(self._task, advance=n, rate=rate)
+
+    def finish(self, stats: dict[str, Any], rate: float) -> None:
+        with self._lock:
+            self._best, self._mean = _num(stats["best"]), _num(stats["mean"])
+            self.progress.update(self._task, rate=f"{rate:,.1f}", best=self._best,
+                                 mean=self._mean)
+            self.progress.stop_task(self._task)
+            # Leave one finished bar per generation on the screen.
+            self._task = None
+
+    def message(self, text: str) -> None:
+        self.progress.console.print(text)
+
+    def close(self) -> None:
+        self.progress.stop()

@@ -1,0 +1,318 @@
+"""The run directory: the only state a run has, in text formats only.
+
+Layout (fixed by the lead, read by ``gpdsl report``, ``gpdsl diff``, ``gpdsl play``)::
+
+    RUNDIR/run.json  source.gp  generations.jsonl  timing.jsonl  best.gp
+           checkpoint.json  population/gen-NNNN.gp  lineage/gen-NNNN.jsonl
+
+Why text only: a run directory gets shared, and loading one must never be able to
+run code. So there is no pickle anywhere, JSON is read strictly (no NaN or
+Infinity) and genotypes are gpdsl source read back with :func:`gpdsl.parse`.
+
+Why every file is written atomically (temporary file in the same folder, fsync,
+``os.replace``): a run may be killed at any instant, even with ``kill -9``, and
+``--resume`` must then find every file either as it was or as it is meant to be,
+never half written. Even the JSON Lines files are rewritten whole rather than
+appended to, so a killed run never leaves a torn line; they are small (one line
+per generation).
+
+The helpers :func:`load_generation` and :func:`best_of` are what other commands
+use to read a run.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any
+
+from gpdsl.errors import DslError
+from gpdsl.syntax import ast as A
+
+__all__ = [
+    "FORMAT", "CHECKPOINT_FORMAT", "TMP_PREFIX", "RunError", "Member",
+    "individual_name", "population_path", "lineage_path", "write_text", "atomic_file",
+    "read_json", "read_lines", "write_lines", "read_run", "read_checkpoint", "is_run",
+    "population_block", "parse_fitness", "load_generation", "best_of", "clean_stale",
+]
+
+FORMAT = "gpdsl-run/1"
+CHECKPOINT_FORMAT = "gpdsl-checkpoint/1"
+#: Temporary files start with this; a resumed run deletes the ones a kill left.
+TMP_PREFIX = ".gpdsl-tmp-"
+FITNESS_COMMENT = "# fitness: "
+EXPLODED_COMMENT = "# exploded"
+
+
+class RunError(DslError):
+    """A problem with a run directory or a run's setup rather than with a line of
+    a program: rendered ``PATH: error: MESSAGE`` (no line and column to show)."""
+
+    def render(self) -> str:
+        if self.line > 0:
+            return super().render()
+        return f"{self.filename}: error: {self.message}"
+
+
+@dataclass(frozen=True, slots=True)
+class Member:
+    """One individual of a generation as read back from a run directory."""
+
+    name: str
+    genotype: A.Controller | A.Sequence
+    fitness: float
+    exploded: bool
+
+
+def individual_name(generation: int, index: int) -> str:
+    return f"g{generation:04d}i{index:04d}"
+
+
+def population_path(rundir: Path, generation: int) -> Path:
+    return rundir / "population" / f"gen-{generation:04d}.gp"
+
+
+def lineage_path(rundir: Path, generation: int) -> Path:
+    return rundir / "lineage" / f"gen-{generation:04d}.jsonl"
+
+
+# --- writing ----------------------------------------------------------------------
+
+@contextmanager
+def atomic_file(path: Path) -> Iterator[IO[str]]:
+    """A text stream that becomes ``path`` only when the block ends without error:
+    written to a temporary file next to it, flushed to disk, then renamed over
+    ``path``. Streaming keeps a 1,000-individual population out of RAM."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=TMP_PREFIX, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as stream:
+            yield stream
+            stream.flush()
+            os.fsync(stream.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def write_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` atomically."""
+    with atomic_file(path) as f:
+        f.write(text)
+
+
+def dumps(obj: Any) -> str:
+    """One-line JSON, keys in the order given, no NaN (fitness values are finite)."""
+    return json.dumps(obj, allow_nan=False, ensure_ascii=False)
+
+
+def write_lines(path: Path, lines: list[str]) -> None:
+    write_text(path, "".join(line + "\n" for line in lines))
+
+
+# --- reading -----------------------------------------------------------------------
+
+def _no_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not JSON")
+
+
+def read_json(path: Path) -> Any:
+    """Strict JSON from ``path`` (no NaN/Infinity); a :class:`RunError` otherwise."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as err:
+        raise RunError(f"cannot read: {err.strerror or err}", str(path), 0, 0) from None
+    except UnicodeDecodeError:
+        raise RunError("not UTF-8 text", str(path), 0, 0) from None
+    try:
+        return json.loads(text, parse_constant=_no_constant)
+    except json.JSONDecodeError as err:
+        raise RunError(f"not valid JSON: {err.msg}", str(path), err.lineno, err.colno) from None
+    except ValueError as err:
+        raise RunError(f"not valid JSON: {err}", str(path), 0, 0) from None
+
+
+def read_lines(path: Path) -> list[str]:
+    """The lines of a JSON Lines file (none when it does not exist yet)."""
+    try:
+        return path.read_text(encoding="utf-8").splitlines()
+    except FileNotFoundError:
+        return []
+
+
+def is_run(path: Path) -> bool:
+    """Whether ``path`` looks like a run directory (it has a ``run.json``)."""
+    return (path / "run.json").is_file()
+
+
+def _need(data: Any, key: str, kind: type | tuple[type, ...], path: Path) -> Any:
+    if not isinstance(data, dict) or key not in data or not isinstance(data[key], kind) \
+            or (kind is int and isinstance(data[key], bool)):
+        raise RunError(f"missing or malformed {key!r}; is this a gpdsl run directory?",
+                       str(path), 0, 0)
+    return data[key]
+
+
+def read_run(rundir: Path) -> dict[str, Any]:
+    """``run.json``, checked for the fields a run needs."""
+    path = rundir / "run.json"
+    if not path.is_file():
+        raise RunError("not a gpdsl run directory (it has no run.json)", str(rundir), 0, 0)
+    data = read_json(path)
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise RunError(f"not a {FORMAT} run description", str(path), 0, 0)
+    _need(data, "creature", str, path)
+    _need(data, "source", str, path)
+    _need(data, "options", dict, path)
+    _need(data, "seed_controllers", list, path)
+    if data.get("genome") not in ("tree", "sequence"):
+        raise RunError("'genome' must be \"tree\" or \"sequence\"", str(path), 0, 0)
+    return data
+
+
+def read_checkpoint(rundir: Path) -> dict[str, Any] | None:
+    """``checkpoint.json``, or None when no generation has finished yet."""
+    path = rundir / "checkpoint.json"
+    if not path.exists():
+        return None
+    data = read_json(path)
+    if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
+        raise RunError(f"not a {CHECKPOINT_FORMAT} checkpoint", str(path), 0, 0)
+    _need(data, "generation", int, path)
+    _need(data, "rng", dict, path)
+    _need(data, "names", list, path)
+    best = _need(data, "best", dict, path)
+    _need(best, "name", str, path)
+    _need(best, "generation", int, path)
+    _need(best, "fitness", (int, float), path)
+    return data
+
+
+# --- populations ----------------------------------------------------------------------
+
+def population_block(text: str, name: str, fitness: float, exploded: bool) -> str:
+    """One individual of ``population/gen-NNNN.gp``: its fitness comment(s), then
+    its canonical source. ``text`` is the canonical source under any name (the
+    engine keeps it under a fixed name as its cache key); the header gets ``name``.
+    """
+    keyword, _, rest = text.partition(" ")
+    _, _, rest = rest.partition(" ")  # drop the old name
+    head = f"{FITNESS_COMMENT}{fitness!r}\n"
+    if exploded:
+        head += EXPLODED_COMMENT + "\n"
+    return f"{head}{keyword} {name} {rest}"
+
+
+def parse_fitness(leading: tuple[str, ...], where: str) -> tuple[float, bool]:
+    """The fitness and exploded flag from an individual's leading comments."""
+    fitness: float | None = None
+    for line in leading:
+        if line.startswith(FITNESS_COMMENT):
+            words = line[len(FITNESS_COMMENT):].split()
+            word = words[0] if words else ""
+            try:
+                fitness = float(word)  # float(), never eval
+            except ValueError:
+                raise RunError(f"malformed fitness comment {line!r}", where, 0, 0) from None
+    if fitness is None:
+        raise RunError("an individual without a '# fitness:' comment", where, 0, 0)
+    return fitness, EXPLODED_COMMENT in leading
+
+
+def _source(rundir: Path) -> tuple[dict[str, Any], A.Creature]:
+    from gpdsl.syntax.parser import load
+    from gpdsl.types import check
+
+    run = read_run(rundir)
+    module = check(load(rundir / "source.gp"))
+    creature = module.creature(run["creature"])
+    if creature is None:
+        raise RunError(f"source.gp has no creature {run['creature']!r}",
+                       str(rundir / "source.gp"), 0, 0)
+    return run, creature
+
+
+def load_generation(rundir: str | os.PathLike[str], generation: int
+                    ) -> tuple[A.Module, list[Member]]:
+    """Generation ``generation`` of a run: the parsed module (the population's
+    declarations followed by the run's creature, so ``module.creature(name)`` and
+    ``module.find("g0003i0017")`` work) and its individuals in order, with their
+    fitness. Parsed with :func:`gpdsl.parse` and type-checked; nothing is eval'ed.
+    """
+    from gpdsl.syntax.parser import parse
+    from gpdsl.syntax.printer import format
+    from gpdsl.types import check
+
+    root = Path(rundir)
+    _, creature = _source(root)
+    path = population_path(root, generation)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as err:
+        raise RunError(f"no generation {generation} in this run ({err.strerror or err})",
+                       str(path), 0, 0) from None
+    # The creature goes *after* the population so that line numbers in errors are
+    # the population file's own; sequences resolve against any creature in the text.
+    module = check(parse(text + "\n" + format(creature), filename=str(path)))
+    members = []
+    for decl in module.decls:
+        if isinstance(decl, (A.Controller, A.Sequence)):
+            fitness, exploded = parse_fitness(decl.leading, f"{path}:{decl.name}")
+            members.append(Member(decl.name, decl, fitness, exploded))
+    return module, members
+
+
+def best_of(rundir: str | os.PathLike[str], generation: int | None = None
+            ) -> tuple[A.Module, Member]:
+    """The best individual of ``generation`` (highest fitness, the first on a tie),
+    or, with ``generation=None``, the run's ``best.gp`` (the best so far,
+    simplified, named ``best``)."""
+    from gpdsl.syntax.parser import load
+    from gpdsl.types import check
+
+    root = Path(rundir)
+    if generation is not None:
+        module, members = load_generation(root, generation)
+        if not members:
+            raise RunError(f"generation {generation} is empty",
+                           str(population_path(root, generation)), 0, 0)
+        top = members[0]
+        for m in members[1:]:
+            if m.fitness > top.fitness:
+                top = m
+        return module, top
+    path = root / "best.gp"
+    if not path.is_file():
+        read_run(root)  # a clear error when it is no run at all
+        raise RunError("no best.gp yet: no generation has finished", str(path), 0, 0)
+    module = check(load(path))
+    decl = module.find("best")
+    if not isinstance(decl, (A.Controller, A.Sequence)):
+        raise RunError("best.gp has no controller named 'best'", str(path), 0, 0)
+    fitness, exploded = parse_fitness(decl.leading, str(path))
+    return module, Member("best", decl, fitness, exploded)
+
+
+def clean_stale(rundir: Path, done: int) -> None:
+    """Remove what a killed run may have left beyond generation ``done``
+    (temporary files, population and lineage files of an unfinished generation),
+    so a resumed run ends with exactly the files of an uninterrupted one."""
+    for folder in (rundir, rundir / "population", rundir / "lineage"):
+        if not folder.is_dir():
+            continue
+        for entry in folder.iterdir():
+            if entry.name.startswith(TMP_PREFIX):
+                entry.unlink(missing_ok=True)
+                continue
+            stem = entry.name.split(".")[0]
+            if folder != rundir and stem.startswith("gen-") and stem[4:].isdigit() \
+                    and int(stem[4:]) > done:
+                entry.unlink(missing_ok=True)
