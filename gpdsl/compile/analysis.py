@@ -10,15 +10,18 @@ per operator. Three facts make that exact (bitwise equal to the interpreter):
   fl(A + B)`` whenever ``|a| <= A`` and ``|b| <= B`` (likewise for ``*`` and
   division by a constant). An operator whose bound is finite cannot overflow
   and needs no test: ``sin(x) * y``, ``x + 1.5``, ``sqrt(x) * sqrt(y)``.
-* **Propagation.** ``+ - *``, negation, ``sqrt``, ``log``, division by a
-  nonzero constant and the branches of ``if`` turn an infinite or NaN operand
-  into an infinite or NaN result: they never hide one. So an expression built
-  from them can skip every inner test: if its final value is finite, no inner
-  operator overflowed, and the value is exactly the protected one. If it is
-  not finite (rare), the *slow* text recomputes it with the protected
-  functions of :mod:`gpdsl.semantics`. A child at any other position (the
-  operand of ``sin``, a comparison, a divisor, ...) must be exact, so it gets
-  its own test first.
+* **Propagation.** ``+ - *``, negation, ``sqrt``, ``log``, the numerator of
+  ``/`` and the branches of ``if`` turn an infinite or NaN operand into an
+  infinite or NaN result, or into one that does not depend on it (``x / 0``
+  is 1.0 for every ``x``): they never hide one. So an expression built from
+  them can skip every inner test: if its final value is finite, it is exactly
+  the protected value (an inner overflow would have shown, or did not
+  matter). If it is not finite (rare), the *slow* text recomputes it with the
+  protected functions of :mod:`gpdsl.semantics`. Raw sensor readings are
+  handled the same way: a NaN reading is one more non-finite value that must
+  reach a test, and the slow text reads it through ``semantics.num``. A child
+  at any other position (the operand of ``sin``, a comparison, a divisor, ...)
+  must be exact, so it gets its own test first.
 * **Pure, atomic operands.** An operand a template uses twice (the divisor in
   ``a / b if b else 1.0``) must be a name or a literal; anything else is
   computed into a temporary first.
@@ -87,6 +90,7 @@ class Info:
     bound: float  # an upper bound of |value| (Num nodes)
     need: int  # temporaries to compute the node into one (non-inline nodes)
     value: float | bool | None = None  # the value of a constant subtree
+    boolean: bool = False  # a Bool node (If.type walks down a chain: this does not)
 
 
 def template(node: A.Expr) -> tuple[str, str, tuple[int, ...]]:
@@ -117,27 +121,34 @@ def wrap(info: Info, slow: bool = False) -> str:
 
 
 def _propagating(node: A.Expr) -> tuple[int, ...]:
-    """Operand positions where a non-finite operand always gives a non-finite result."""
+    """Operand positions where a non-finite operand gives a non-finite result, or
+    a result that does not depend on that operand at all."""
     if isinstance(node, A.Unary):
         return (0,) if node.op in ("-", "sqrt", "log") else ()
     if isinstance(node, A.If):
-        return (1, 2)
+        return (1, 2)  # the untaken branch does not matter
     if isinstance(node, A.Binary):
         if node.op in ("+", "-", "*"):
             return (0, 1)
-        if node.op == "/" and isinstance(node.right, A.Num) and node.right.value:
-            return (0,)  # x / 0 is 1.0 whatever x is: only a constant divisor is safe
+        if node.op == "/":
+            return (0,)  # inf / b is infinite, or b is 0 and x / 0 is 1.0 for every x
     return ()
 
 
-def _bound(node: A.Expr, kids: list[Info]) -> tuple[float, bool]:
+def _boolean(node: A.Expr, kids: list[Info]) -> bool:
+    if isinstance(node, A.If):
+        return kids[1].boolean
+    return node.type is A.Type.BOOL
+
+
+def _bound(node: A.Expr, kids: list[Info], boolean: bool) -> tuple[float, bool]:
     """``(bound on |value|, whether the raw result may overflow)``."""
     M = S.MAX
     if isinstance(node, A.Num):
         return abs(node.value), False
     if isinstance(node, A.Sensor):
         return M, False
-    if node.type is A.Type.BOOL:
+    if boolean:
         return 0.0, False
     if isinstance(node, A.Unary):
         b = kids[0].bound
@@ -180,7 +191,8 @@ def _need(node: A.Expr, stored: list[int]) -> int:
 def _constant(value: float | bool) -> Info:
     text = literal(value)
     bound = 0.0 if isinstance(value, bool) else abs(value)
-    return Info(True, True, text, text, False, False, 0, bound, 0, value)
+    return Info(True, True, text, text, False, False, 0, bound, 0, value,
+                isinstance(value, bool))
 
 
 def _fold(node: A.Expr, kids: list[Info]) -> Info | None:
@@ -242,12 +254,13 @@ def analyse(trees: Sequence[A.Expr], sensors: dict[SensorKey, int],
                 stack.extend((k, False) for k in nodes)
                 continue
             kids = [info[id(k)] for k in nodes]
-            bound, overflow = _bound(node, kids)
+            boolean = _boolean(node, kids)
+            bound, overflow = _bound(node, kids, boolean)
             if isinstance(node, A.Sensor):
                 n = sensors[sensor_key(node)]
                 raw = node.type is A.Type.NUM and n not in guard
                 info[id(node)] = Info(True, True, f"s{n}", f"_num(s{n})" if raw else f"s{n}",
-                                      raw, False, 0, bound, 0)
+                                      raw, False, 0, bound, 0, None, boolean)
                 continue
             if not nodes:
                 if isinstance(node, A.Num) and type(node.value) is not float:
@@ -274,10 +287,10 @@ def analyse(trees: Sequence[A.Expr], sensors: dict[SensorKey, int],
                 else:
                     slow_text = text
                 info[id(node)] = Info(True, False, text, slow_text, pending, overflow, depth,
-                                      bound, 0)
+                                      bound, 0, None, boolean)
             else:
                 stored = [1 if k.inline else k.need for i, k in enumerate(kids)
                           if not usable(k, i, atomic)]
                 info[id(node)] = Info(False, False, "", "", False, overflow, depth, bound,
-                                      _need(node, stored))
+                                      _need(node, stored), None, boolean)
     return info
