@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import math
 import operator
+import os
 import platform
 import statistics
 import struct
@@ -40,7 +41,8 @@ import numpy as np
 import gpdsl
 from gpdsl import semantics as S
 from gpdsl.compile import codegen
-from gpdsl.compile.interpret import interpret
+from gpdsl.compile.codegen import compile as compile_controller
+from gpdsl.compile.interpret import interpret, sensor_key
 from gpdsl.syntax import ast as A
 
 CREATURE = """
@@ -106,20 +108,23 @@ def _if(c: bool, a: Any, b: Any) -> Any:
 
 
 def deap_pset() -> Any:
-    from deap import gp
+    from deap import gp  # type: ignore[import-untyped]
 
     pset = gp.PrimitiveSetTyped("MAIN", [float, float, float, bool, bool], float)
-    for name, fn in (("add", _add), ("sub", _sub), ("mul", _mul), ("div", _div),
-                     ("pow", S.pow_finite)):
-        pset.addPrimitive(fn, [float, float], float, name=name)
-    for name, fn in (("neg", operator.neg), ("sin", math.sin), ("cos", math.cos),
-                     ("sqrt", _sqrt_p), ("log", _log_p), ("exp", _exp_p)):
-        pset.addPrimitive(fn, [float], float, name=name)
-    for name, fn in (("gt", operator.gt), ("ge", operator.ge), ("lt", operator.lt),
-                     ("le", operator.le)):
-        pset.addPrimitive(fn, [float, float], bool, name=name)
-    for name, fn in (("and_", operator.and_), ("or_", operator.or_), ("xor", operator.xor)):
-        pset.addPrimitive(fn, [bool, bool], bool, name=name)
+    prims: list[tuple[str, Callable[..., Any], list[type], type]] = [
+        ("add", _add, [float, float], float), ("sub", _sub, [float, float], float),
+        ("mul", _mul, [float, float], float), ("div", _div, [float, float], float),
+        ("pow", S.pow_finite, [float, float], float),
+        ("neg", operator.neg, [float], float), ("sin", math.sin, [float], float),
+        ("cos", math.cos, [float], float), ("sqrt", _sqrt_p, [float], float),
+        ("log", _log_p, [float], float), ("exp", _exp_p, [float], float),
+        ("gt", operator.gt, [float, float], bool), ("ge", operator.ge, [float, float], bool),
+        ("lt", operator.lt, [float, float], bool), ("le", operator.le, [float, float], bool),
+        ("and_", operator.and_, [bool, bool], bool), ("or_", operator.or_, [bool, bool], bool),
+        ("xor", operator.xor, [bool, bool], bool),
+    ]
+    for name, fn, args, ret in prims:
+        pset.addPrimitive(fn, args, ret, name=name)
     pset.addPrimitive(operator.not_, [bool], bool, name="not_")
     pset.addPrimitive(_if, [bool, float, float], float, name="if_num")
     pset.addPrimitive(_if, [bool, bool, bool], bool, name="if_bool")
@@ -137,7 +142,7 @@ _DEAP_NAMES = {
 
 def to_deap(tree: A.Expr, pset: Any) -> Any:
     """The same tree as a DEAP PrimitiveTree (prefix order, iterative)."""
-    from deap import gp
+    from deap import gp  # type: ignore[import-untyped]
 
     prims = {p.name: p for ps in pset.primitives.values() for p in ps}
     args = {key: pset.mapping[f"ARG{i}"] for i, key in enumerate(KEYS)}
@@ -150,11 +155,13 @@ def to_deap(tree: A.Expr, pset: Any) -> Any:
         elif isinstance(node, A.Bool):
             out.append(gp.Terminal(node.value, False, bool))
         elif isinstance(node, A.Sensor):
-            out.append(args[(node.kind, *node.args)])
+            out.append(args[sensor_key(node)])
         elif isinstance(node, A.If):
             out.append(prims["if_num" if node.type is A.Type.NUM else "if_bool"])
-        else:
-            out.append(prims[_DEAP_NAMES[("u" if isinstance(node, A.Unary) else "b", node.op)]])
+        elif isinstance(node, A.Unary):
+            out.append(prims[_DEAP_NAMES[("u", node.op)]])
+        elif isinstance(node, A.Binary):
+            out.append(prims[_DEAP_NAMES[("b", node.op)]])
         stack.extend(reversed(node.children))
     return gp.PrimitiveTree(out)
 
@@ -255,10 +262,10 @@ class Case:
 
     def __init__(self, tree: A.Expr, creature: A.Creature, states: list[dict[Any, Any]],
                  pset: Any, hand: Callable[..., float] | None = None) -> None:
-        from deap import gp
+        from deap import gp  # type: ignore[import-untyped]
 
         self.tree = tree
-        ctl = gpdsl.compile(A.Controller("c", creature.name, (A.Assign("s", tree),)), creature)
+        ctl = compile_controller(A.Controller("c", creature.name, (A.Assign("s", tree),)), creature)
         self.ctl = ctl
         deap_fn = gp.compile(to_deap(tree, pset), pset)
         args = [tuple(s[k] for k in KEYS) for s in states]
@@ -309,24 +316,34 @@ class Case:
 
 
 def compile_times(trees: Sequence[A.Expr], creature: A.Creature, pset: Any,
-                  rounds: int) -> tuple[list[float], list[float]]:
-    from deap import gp
+                  rounds: int) -> dict[str, list[float]]:
+    """Per-tree compile time (best of ``rounds``), in ns: gpdsl from scratch with
+    its type check (the default), without it (as the GA compiles), from its
+    cache (a tree seen before), and DEAP's ``gp.compile``."""
+    from deap import gp  # type: ignore[import-untyped]
 
-    ours = [math.inf] * len(trees)
-    deaps = [math.inf] * len(trees)
+    best = {k: [math.inf] * len(trees) for k in ("gpdsl", "gpdsl unchecked", "gpdsl cached",
+                                                  "deap")}
     ctls = [A.Controller("c", creature.name, (A.Assign("s", t),)) for t in trees]
     dtrees = [to_deap(t, pset) for t in trees]
     for _ in range(rounds):
         for i, (ctl, dt) in enumerate(zip(ctls, dtrees)):
             codegen.clear_cache()
             t0 = time.perf_counter_ns()
-            gpdsl.compile(ctl, creature)
+            compile_controller(ctl, creature)
             t1 = time.perf_counter_ns()
-            gp.compile(dt, pset)
+            compile_controller(ctl, creature, check=False)
             t2 = time.perf_counter_ns()
-            ours[i] = min(ours[i], t1 - t0)
-            deaps[i] = min(deaps[i], t2 - t1)
-    return ours, deaps
+            codegen.clear_cache()
+            t3 = time.perf_counter_ns()
+            compile_controller(ctl, creature, check=False)
+            t4 = time.perf_counter_ns()
+            gp.compile(dt, pset)
+            t5 = time.perf_counter_ns()
+            for key, ns in (("gpdsl", t1 - t0), ("gpdsl cached", t2 - t1),
+                            ("gpdsl unchecked", t4 - t3), ("deap", t5 - t4)):
+                best[key][i] = min(best[key][i], ns)
+    return best
 
 
 # --- depth probes ----------------------------------------------------------------------------
@@ -353,7 +370,7 @@ def spine(depth: int) -> A.Expr:
 
 
 def probe(depths: Sequence[int], creature: A.Creature, pset: Any) -> dict[str, int]:
-    from deap import gp
+    from deap import gp  # type: ignore[import-untyped]
 
     state = random_states(np.random.default_rng(0), 1)[0]
     args = tuple(state[k] for k in KEYS)
@@ -367,7 +384,7 @@ def probe(depths: Sequence[int], creature: A.Creature, pset: Any) -> dict[str, i
         except Exception:  # noqa: BLE001 - a probe records what fails
             continue
         try:
-            ctl = gpdsl.compile(A.Controller("c", creature.name, (A.Assign("s", tree),)),
+            ctl = compile_controller(A.Controller("c", creature.name, (A.Assign("s", tree),)),
                                 creature)
             if same(ctl.roots([state[k] for k in ctl.sensors])[0], want):
                 deepest["gpdsl"] = d
@@ -384,6 +401,17 @@ def probe(depths: Sequence[int], creature: A.Creature, pset: Any) -> dict[str, i
 # --- main --------------------------------------------------------------------------------------
 
 
+def cpu_name() -> str:
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--trees", type=int, default=200)
@@ -398,18 +426,19 @@ def main(argv: Sequence[str] | None = None) -> None:
     states = random_states(rng, STATES_PER_TREE)
     pset = deap_pset()
 
-    print(f"machine: {platform.processor() or platform.machine()}, "
-          f"{platform.python_implementation()} {platform.python_version()}, "
-          f"{sys.platform}")
+    print(f"machine: {cpu_name()}, {os.cpu_count()} cores, "
+          f"{platform.python_implementation()} {platform.python_version()}, {sys.platform}")
     sizes = [A.size(t) for t in trees]
     print(f"{len(trees)} trees (ramped half-and-half, depth 2-6): size median "
           f"{statistics.median(sizes):g}, max {max(sizes)}; {len(states)} sensor states each; "
           f"best of {opts.rounds} interleaved rounds")
 
     cases = [Case(t, creature, states, pset) for t in trees]
-    hand_trees = {name: gpdsl.parse(
-        CREATURE + f"controller c for bench {{ s = {src} }}").decls[1].assigns[0].expr
-        for name, src in HAND_TREES.items()}
+    hand_trees = {}
+    for name, src in HAND_TREES.items():
+        hand = gpdsl.parse(CREATURE + f"controller c for bench {{ s = {src} }}").decls[1]
+        assert isinstance(hand, A.Controller)
+        hand_trees[name] = hand.tree("s")
     hand_cases = {name: Case(t, creature, states, pset, HAND[name])
                   for name, t in hand_trees.items()}
     for r in range(opts.rounds):
@@ -436,9 +465,9 @@ def main(argv: Sequence[str] | None = None) -> None:
               f"{b['gpdsl']:9.0f} {b['deap']:9.0f} {b['hand']:9.0f} "
               f"{b['gpdsl'] / b['hand']:10.2f}")
 
-    ours, deaps = compile_times(trees, creature, pset, rounds=3)
-    print(f"compile time per tree, median (us): gpdsl {statistics.median(ours) / 1e3:.0f} "
-          f"(no cache), deap {statistics.median(deaps) / 1e3:.0f}")
+    times = compile_times(trees, creature, pset, rounds=3)
+    print("compile time per tree, median (us): " + ", ".join(
+        f"{k} {statistics.median(v) / 1e3:.1f}" for k, v in times.items()))
 
     depths = (100, 200, 1000, 10_000)
     deepest = probe(depths, creature, pset)

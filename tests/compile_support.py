@@ -75,15 +75,15 @@ class CountingState(Mapping[tuple[str, str], object]):
     """A sensor state that records which readings were taken."""
 
     def __init__(self, values: Mapping[tuple[str, str], object]) -> None:
-        self.values = dict(values)
+        self._data = dict(values)
         self.read: list[tuple[str, str]] = []
 
     def __getitem__(self, key: tuple[str, str]) -> object:
         self.read.append(key)
-        return self.values[key]
+        return self._data[key]
 
     def __iter__(self) -> Iterator[tuple[str, str]]:
-        return iter(self.values)
+        return iter(self._data)
 
     def __len__(self) -> int:
-        return len(self.values)
+        return len(self._data)

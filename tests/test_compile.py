@@ -31,8 +31,8 @@ module = gpdsl.check(gpdsl.parse(CREATURE))
 creature = module.creatures[0]
 
 
-def distinct_sensors(trees: tuple[A.Expr, ...]) -> list[tuple[str, ...]]:
-    seen: dict[tuple[str, ...], None] = {}
+def distinct_sensors(trees: tuple[A.Expr, ...]) -> list[tuple[str, str]]:
+    seen: dict[tuple[str, str], None] = {}
     for tree in trees:
         for _, node in A.walk(tree):
             if isinstance(node, A.Sensor):

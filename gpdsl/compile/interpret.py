@@ -16,14 +16,15 @@ from gpdsl.syntax import ast as A
 __all__ = ["interpret", "sensor_key", "SensorKey"]
 
 #: A sensor reading is addressed by (sensor kind, part name), e.g. ("angle", "neck").
-SensorKey = tuple[str, ...]
+SensorKey = tuple[str, str]
 
 _EVAL, _APPLY = 0, 1
 
 
 def sensor_key(node: A.Sensor) -> SensorKey:
-    """The key of a sensor node in a sensor state: ``(kind, part, ...)``."""
-    return (node.kind, *node.args)
+    """The key of a sensor node in a sensor state: ``(kind, part)``; a sensor of
+    several parts (3D ``azimuth``, which 2D worlds reject) joins them with commas."""
+    return (node.kind, node.args[0] if len(node.args) == 1 else ",".join(node.args))
 
 
 def interpret(expr: A.Expr, state: Mapping[SensorKey, float | bool]) -> float | bool:
