@@ -1,0 +1,206 @@
+"""`gpdsl play`'s HTML player: one self-contained page per animation.
+
+The page holds everything it needs: the stylesheet and the script inline
+(:mod:`gpdsl.show.assets`), the scene (:mod:`gpdsl.show.scene`) as inline JSON,
+and the controller's source as HTML-escaped text. It loads nothing, so it can
+be mailed, attached to an issue or opened from a file:// URL offline.
+
+Everything that comes from a program is escaped on the way in: source text
+(comments can say anything, ``</script>`` included) goes through
+:func:`html.escape`, and the JSON is written with ``<``, ``>`` and ``&`` as
+``\\u003c``-style escapes (see :func:`json_for_html`), so no data can close the
+``<script>`` element it sits in, whatever names or comments a program has.
+
+:func:`player_section` gives the player as a fragment, which the run report
+(:mod:`gpdsl.show.report`) embeds; :func:`player_page` wraps it into a page.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import re
+from typing import Any
+
+from gpdsl.show.assets import PAGE_CSS, PLAYER_CSS, PLAYER_JS
+from gpdsl.show.scene import STATE_COLORS
+from gpdsl.syntax import ast as A
+from gpdsl.syntax.printer import INDENT, format
+
+__all__ = ["player_page", "player_section", "player_script", "source_html", "json_for_html",
+           "SPEEDS"]
+
+#: Playback speeds offered (the issue asks for 0.25x to 4x).
+SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0)
+
+_ESCAPES = {"<": "\\u003c", ">": "\\u003e", "&": "\\u0026"}
+
+
+def json_for_html(data: Any) -> str:
+    """JSON text that is safe inside ``<script type="application/json">``.
+
+    ``<``, ``>`` and ``&`` only ever occur inside JSON strings, where their
+    ``\\uXXXX`` escapes mean the same thing to ``JSON.parse``; without them a
+    ``</script>`` or ``<!--`` in the data would end or break the element.
+    """
+    text = json.dumps(data, allow_nan=False, separators=(",", ":"), ensure_ascii=False)
+    return re.sub(r"[<>&]", lambda m: _ESCAPES[m.group()], text)
+
+
+def _esc(text: str) -> str:
+    return html.escape(text, quote=True)
+
+
+def source_html(decl: A.Controller | A.Sequence) -> str:
+    """The canonical source of ``decl``, HTML-escaped, with hooks for the script.
+
+    In a sequence every op-code is a ``<span class="gp-op" data-op=i>`` (``i``
+    indexes ``decl.codes``, as a frame's ``op`` does), so the one playing can be
+    highlighted; in a tree controller every assignment's target is a
+    ``<span class="gp-comp" data-c=i>`` (``i`` indexes the creature's active
+    components) coloured by the state it sets. The printer lays out the words;
+    if its output ever does not split into exactly one word per op-code, the
+    source is shown without hooks rather than with wrong ones.
+    """
+    lines = format(decl).rstrip("\n").split("\n")
+    head = next((i for i, ln in enumerate(lines)
+                 if ln.startswith(("sequence ", "controller "))), 0)
+    out = [_esc(ln) for ln in lines]
+    if isinstance(decl, A.Sequence):
+        k = 0
+        marked = list(out)
+        for i in range(head + 1, len(lines) - 1):
+            ln = lines[i]
+            body = ln.strip()
+            if not body or body.startswith("#"):
+                continue
+            indent = ln[: len(ln) - len(ln.lstrip())]
+            words = []
+            for w in body.split(" "):
+                words.append(f'<span class="gp-op" data-op="{k}">{_esc(w)}</span>')
+                k += 1
+            marked[i] = indent + " ".join(words)
+        return "\n".join(marked if k == len(decl.codes) else out)
+    targets = [a.target for a in decl.assigns]
+    for i in range(head + 1, len(lines) - 1):
+        ln = lines[i]
+        if not ln.startswith(INDENT) or ln.startswith(INDENT + " "):
+            continue
+        name, sep, _ = ln[len(INDENT):].partition(" =")
+        if sep and name in targets:
+            c = targets.index(name)
+            out[i] = (f'{INDENT}<span class="gp-comp" data-c="{c}">{_esc(name)}</span>'
+                      + _esc(ln[len(INDENT) + len(name):]))
+    return "\n".join(out)
+
+
+def _swatch(color: str, text: str, round_: bool = False) -> str:
+    shape = ";border-radius:50%" if round_ else ""
+    return (f'<span><i class="gp-swatch" style="background:{color}{shape}"></i>'
+            f"{_esc(text)}</span>")
+
+
+def _legend(scene: dict[str, Any]) -> str:
+    """What the colours mean, for the kinds of component this creature has."""
+    kinds = {c["kind"] for c in scene["components"]}
+    parts = []
+    three = [w for k, w in (("spring", "springs"), ("angular", "angular springs"))
+             if k in kinds]
+    if three:
+        parts.append(f"<span>{' and '.join(three)}:</span>")
+        parts.extend(_swatch(STATE_COLORS[i], s)
+                     for i, s in enumerate(("contracted", "relaxed", "stretched")))
+    if "motor" in kinds:
+        parts.append("<span>motors:</span>")
+        parts.extend(_swatch(STATE_COLORS[i], s) for i, s in enumerate(A.STATES["motor"]))
+    if "claw" in kinds:
+        parts.append(_swatch(scene["style"]["claw_grip"], "claw gripping", True))
+        parts.append("<span>(with hooks: held to the floor)</span>")
+    parts.append(_swatch(scene["style"]["com"], "centre of mass"))
+    return '<div class="gp-legend">' + "".join(parts) + "</div>"
+
+
+def _states_table(scene: dict[str, Any]) -> str:
+    rows = "".join(
+        f'<tr><td>{_esc(c["name"])}</td><td>{_esc(c["kind"])}</td>'
+        f'<td><span class="gp-chip" data-c="{i}"></span></td></tr>'
+        for i, c in enumerate(scene["components"]))
+    return f'<table class="gp-states"><tbody>{rows}</tbody></table>'
+
+
+def player_section(scene: dict[str, Any], decl: A.Controller | A.Sequence,
+                   creature: A.Creature | None = None) -> str:
+    """The player as an HTML fragment: canvas, controls, source, states, and the
+    scene as inline JSON. Pair it with :func:`player_script` (once per page)."""
+    frames = len(scene["frames"]["t"])
+    speeds = "".join(f'<option value="{s:g}"{" selected" if s == 1.0 else ""}>{s:g}x</option>'
+                     for s in SPEEDS)
+    creature_src = ""
+    if creature is not None:
+        creature_src = (f"<details><summary>creature {_esc(creature.name)}</summary>"
+                        f"<pre>{_esc(format(creature))}</pre></details>")
+    return f"""<section class="gp-player" id="gpdsl-player">
+<div class="gp-stage">
+<canvas id="gp-canvas" width="960" height="540" aria-label="animation"></canvas>
+<div class="gp-controls">
+<button id="gp-play" type="button">Play</button>
+<input id="gp-scrub" type="range" min="0" max="{max(0, frames - 1)}" step="1" value="0"
+ aria-label="frame">
+<label>speed <select id="gp-speed">{speeds}</select></label>
+<output id="gp-readout" class="gp-readout"></output>
+</div>
+{_legend(scene)}
+</div>
+<div class="gp-side">
+<pre id="gp-code">{source_html(decl)}</pre>
+{_states_table(scene)}
+{creature_src}
+</div>
+</section>
+<script type="application/json" id="gpdsl-scene">{json_for_html(scene)}</script>"""
+
+
+def player_script() -> str:
+    return f"<script>{PLAYER_JS}</script>"
+
+
+def _summary(scene: dict[str, Any]) -> str:
+    bits = [f"{scene['genome']} controller", f"{scene['seconds']:.2f} s played"]
+    if scene.get("fitness") is not None:
+        bits.append(f"fitness {scene['fitness']:.6g}")
+    if scene.get("distance") is not None:
+        bits.append(f"distance {scene['distance']:.1f} cm")
+    if scene.get("exploded"):
+        bits.append("the physics exploded: the animation stops at the last sane moment")
+    return " · ".join(bits)
+
+
+def page(title: str, body: str, css: str = "") -> str:
+    """A complete page around ``body`` (no external resources: even the favicon is
+    an empty data: URL, so a browser does not try to fetch one)."""
+    return f"""<!doctype html>
+<html lang="en">
+<head>
+<meta charset="utf-8">
+<meta name="viewport" content="width=device-width, initial-scale=1">
+<meta name="generator" content="gpdsl">
+<link rel="icon" href="data:,">
+<title>{_esc(title)}</title>
+<style>{PAGE_CSS}{PLAYER_CSS}{css}</style>
+</head>
+<body>
+<main>
+{body}
+</main>
+</body>
+</html>
+"""
+
+
+def player_page(scene: dict[str, Any], decl: A.Controller | A.Sequence,
+                creature: A.Creature | None = None, title: str | None = None) -> str:
+    """The whole ``gpdsl play`` page."""
+    title = title or f"{scene['creature']} · {scene['controller']}"
+    body = (f"<h1>{_esc(title)}</h1>\n<p class=\"gp-meta\">{_esc(_summary(scene))}</p>\n"
+            f"{player_section(scene, decl, creature)}\n{player_script()}")
+    return page(title, body)
