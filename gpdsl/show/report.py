@@ -1,0 +1,289 @@
+"""`gpdsl report RUNDIR`: a run as one self-contained page.
+
+What a person asks of a finished (or running) run, in order: did it improve
+(fitness over generations: best, mean with its spread, worst), did the programs
+bloat (size of the best and mean program), what is the best program, what
+changed since the previous best (the structural diff of :mod:`gpdsl.show.diff`),
+and what does it do (the player of :mod:`gpdsl.show.player`, embedded).
+
+The run directory is read only through :mod:`gpdsl.show.runspec` (strict JSON
+and :func:`gpdsl.parse`); the page is built from escaped text only, so nothing
+in a run directory (file names, comments in source.gp) can inject markup.
+
+"Previous best": the best individual of the last generation whose best beat
+all earlier ones, before the generation where the run's best was found. Both
+are simplified (as ``best.gp`` is) before they are compared, so the diff shows
+changes in meaning rather than in introns.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import html
+import math
+from typing import Any
+
+from gpdsl.errors import DslError
+from gpdsl.show.chart import Series, line_chart
+from gpdsl.show.player import page, player_script, player_section
+from gpdsl.show.scene import STYLE, scene as make_scene
+from gpdsl.show.treediff import Action
+from gpdsl.syntax import ast as A
+from gpdsl.syntax.printer import flat_spans, format
+
+__all__ = ["build_report", "diff_html", "REPORT_CSS"]
+
+#: Fitness values at or below this are explosion penalties (PENALTY is -1e6).
+EXPLODED_BELOW = -5.0e5
+
+REPORT_CSS = r"""
+.gp-charts { display: flex; gap: 18px; flex-wrap: wrap; }
+.gp-chart { max-width: 100%; height: auto; font-family: system-ui, sans-serif; }
+.gp-diff del { background: #ffd7d5; color: #86181d; text-decoration: line-through; }
+.gp-diff ins { background: #d1f5d3; color: #165c26; text-decoration: none; }
+.gp-diff .gp-mv { background: #dbe9ff; color: #0b3d91; }
+.gp-diff .gp-side-old, .gp-diff .gp-side-new { white-space: pre-wrap; overflow-wrap: anywhere; }
+table.gp-table { border-collapse: collapse; font-size: 13px; }
+table.gp-table td, table.gp-table th { padding: 2px 10px 2px 0; text-align: right; }
+table.gp-table th:first-child, table.gp-table td:first-child { text-align: left; }
+"""
+
+
+def _esc(text: str) -> str:
+    return html.escape(text, quote=True)
+
+
+# --- the diff as HTML -----------------------------------------------------------------
+
+_TAG = {"del": ("<del>", "</del>"), "ins": ("<ins>", "</ins>"),
+        "move": ('<span class="gp-mv">', "</span>")}
+
+
+def _paint_html(text: str, marks: list[tuple[int, int, str]]) -> str:
+    """``text`` escaped, with each character styled by the innermost mark over it
+    (the same rule as the terminal renderer of :mod:`gpdsl.show.diff`)."""
+    style: list[str | None] = [None] * len(text)
+    for start, end, s in sorted(marks, key=lambda m: -(m[1] - m[0])):
+        for k in range(start, end):
+            style[k] = s
+    out: list[str] = []
+    k = 0
+    while k < len(text):
+        mark, j = style[k], k
+        while j < len(text) and style[j] == mark:
+            j += 1
+        chunk = _esc(text[k:j])
+        out.append(chunk if mark is None else f"{_TAG[mark][0]}{chunk}{_TAG[mark][1]}")
+        k = j
+    return "".join(out)
+
+
+def _tree_side(tree: A.Expr, actions: list[Action], side: str) -> str:
+    text, spans, labels = flat_spans(tree)
+    marks: list[tuple[int, int, str]] = []
+    changed = "del" if side == "old" else "ins"
+    for a in actions:
+        path = a.old_path if side == "old" else a.new_path
+        if path is None:
+            continue
+        if a.kind in ("delete", "insert", "replace"):
+            marks.append((*spans[path], changed))
+        elif a.kind == "move":
+            marks.append((*spans[path], "move"))
+        elif a.kind == "update":
+            marks.append((*labels[path], changed))
+    return _paint_html(text, marks)
+
+
+def _sequence_sides(table: A.OpTable, old: tuple[int, ...], new: tuple[int, ...]
+                    ) -> tuple[str, str]:
+    sm = difflib.SequenceMatcher(a=list(old), b=list(new), autojunk=False)
+    t_old: set[int] = set()
+    t_new: set[int] = set()
+    for tag, i1, i2, j1, j2 in sm.get_opcodes():
+        if tag != "equal":
+            t_old.update(range(i1, i2))
+            t_new.update(range(j1, j2))
+
+    def side(codes: tuple[int, ...], touched: set[int], tag: str) -> str:
+        words = [f"<{tag}>{_esc(table.name(c))}</{tag}>" if i in touched
+                 else _esc(table.name(c)) for i, c in enumerate(codes)]
+        return " ".join(words) or "(empty)"
+
+    return side(old, t_old, "del"), side(new, t_new, "ins")
+
+
+def diff_html(old: A.Controller | A.Sequence, new: A.Controller | A.Sequence) -> str:
+    """The structural diff of two controllers as HTML: per changed component, the
+    old and the new text with only the changed nodes marked (``<del>``,
+    ``<ins>``, moves in blue), then the edit script as plain text."""
+    from gpdsl.show.diff import diff_controllers, render
+
+    d = diff_controllers(old, new)
+    if d.identical:
+        return "<p>The two programs are identical.</p>"
+    rows = [f"<p>{_esc(h)}</p>" for h in d.header]
+    for c in d.components:
+        if not c.actions:
+            continue
+        counts = ", ".join(f"{n} {k}" for k, n in sorted(c.counts().items()))
+        if d.kind == "tree":
+            o, n = _tree_side(c.old, c.actions, "old"), _tree_side(c.new, c.actions, "new")
+        else:
+            assert d.table is not None
+            o, n = _sequence_sides(d.table, c.old, c.new)
+        rows.append(f"<h3>{_esc(c.name)} <small>({_esc(counts)}; distance {c.distance})"
+                    f"</small></h3>\n<pre><span class=\"gp-side-old\">- {o}</span>\n"
+                    f"<span class=\"gp-side-new\">+ {n}</span></pre>")
+    rows.append(f"<details><summary>edit script</summary><pre>{_esc(render(d, color=False))}"
+                f"</pre></details>")
+    return '<div class="gp-diff">' + "\n".join(rows) + "</div>"
+
+
+# --- the page ------------------------------------------------------------------------
+
+def _simplified(decl: A.Controller | A.Sequence) -> A.Controller | A.Sequence:
+    if isinstance(decl, A.Sequence):
+        return decl
+    from gpdsl.compile.simplify import simplify
+
+    return dataclasses.replace(decl, assigns=tuple(
+        dataclasses.replace(a, expr=simplify(a.expr)) for a in decl.assigns))
+
+
+def _sane_stats(row: dict[str, Any], n: int | None) -> tuple[float, float]:
+    """Mean and standard deviation of a generation without its exploded individuals.
+
+    Each of those scored exactly PENALTY, so their share can be taken out of the
+    recorded mean and variance; otherwise one explosion in a hundred drags the
+    mean ten thousand centimetres down and flattens every curve on the chart.
+    """
+    from gpdsl.world.simulate import PENALTY
+
+    mean, std = float(row["mean"]), float(row["std"])
+    e = row.get("exploded")
+    if not n or not isinstance(e, int) or isinstance(e, bool) or not 0 < e < n:
+        return mean, std
+    total = n * mean - e * PENALTY
+    squares = n * (std * std + mean * mean) - e * PENALTY * PENALTY
+    m = total / (n - e)
+    return m, math.sqrt(max(0.0, squares / (n - e) - m * m))
+
+
+def _charts(gens: list[dict[str, Any]], population: int | None) -> str:
+    xs = [float(g["generation"]) for g in gens]
+    best = [float(g["best"]) for g in gens]
+    stats = [_sane_stats(g, population) for g in gens]
+    mean = [m for m, _ in stats]
+    std = [s for _, s in stats]
+    worst = [float(g["min"]) for g in gens]
+    # The band is clipped to the generation's own extremes: mean - std below the
+    # worst individual is a spread no individual had.
+    lower = [max(m - s, w) for m, s, w in zip(mean, std, worst)]
+    upper = [min(m + s, b) for m, s, b in zip(mean, std, best)]
+    fit = line_chart(
+        xs, [Series("best", best, STYLE["states"][2], width=2.5),
+             Series("mean", mean, STYLE["bone"], dash="6 4"),
+             Series("worst", worst, STYLE["states"][1], dash="2 3", width=1.5)],
+        band=(lower, upper, STYLE["states"][2]), clip_below=EXPLODED_BELOW,
+        title="fitness over generations", ylabel="fitness (cm)", chart_id="gp-fitness")
+    size = line_chart(
+        xs, [Series("best program", [float(g["best_size"]) for g in gens], STYLE["states"][0],
+                    width=2.5),
+             Series("mean", [float(g["mean_size"]) for g in gens], STYLE["bone"], dash="6 4")],
+        title="program size over generations", ylabel="size (nodes or op-codes)",
+        include_zero=True, chart_id="gp-size")
+    exploded = sum(int(g.get("exploded") or 0) for g in gens)
+    note = ""
+    if exploded:
+        note = (f'<p class="gp-meta">{exploded} evaluation(s) exploded (scored the penalty); '
+                "the mean and spread leave them out, the worst curve does not.</p>")
+    return f'<div class="gp-charts">{fit}\n{size}</div>{note}'
+
+
+def _table(gens: list[dict[str, Any]]) -> str:
+    keys = [("generation", "gen"), ("best", "best"), ("mean", "mean"), ("std", "std"),
+            ("min", "worst"), ("best_size", "best size"), ("mean_size", "mean size"),
+            ("best_name", "best individual"), ("evaluations", "simulated"),
+            ("exploded", "exploded")]
+    head = "".join(f"<th>{_esc(label)}</th>" for _, label in keys)
+
+    def cell(v: Any) -> str:
+        if isinstance(v, float):
+            return _esc(f"{v:.6g}")
+        return _esc(str(v)) if v is not None else ""
+
+    body = "".join("<tr>" + "".join(f"<td>{cell(g.get(k))}</td>" for k, _ in keys) + "</tr>"
+                   for g in gens)
+    return (f'<details><summary>every generation</summary><table class="gp-table">'
+            f"<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table></details>")
+
+
+def _previous(rundir: str, gens: list[dict[str, Any]],
+              best: A.Controller | A.Sequence) -> str:
+    from gpdsl.show.runspec import RunSpec, improvements, resolve_spec
+
+    imp = improvements(gens)
+    if len(imp) < 2:
+        g = imp[0]["generation"] if imp else 0
+        return (f"<p>The best program was found in generation {g} and never beaten: "
+                f"there is no previous best to compare it with.</p>")
+    prev_row, cur_row = imp[-2], imp[-1]
+    try:
+        _, _, prev, _ = resolve_spec(RunSpec(rundir, int(prev_row["generation"])))
+        _, _, cur, _ = resolve_spec(RunSpec(rundir, int(cur_row["generation"])))
+    except DslError as err:
+        return f"<p>The previous best cannot be read: {_esc(err.message)}</p>"
+    prev_s, cur_s = _simplified(prev), _simplified(cur)
+    intro = (f"<p>{_esc(str(prev_row['best_name']))} (generation {prev_row['generation']}, "
+             f"fitness {prev_row['best']:.6g}) &rarr; {_esc(str(cur_row['best_name']))} "
+             f"(generation {cur_row['generation']}, fitness {cur_row['best']:.6g}), both "
+             f"simplified:</p>")
+    return intro + diff_html(prev_s, cur_s)
+
+
+def build_report(rundir: str, seconds: float | None = None) -> str:
+    """The report page of the run in ``rundir`` (a DslError if it is no run or no
+    generation has finished yet)."""
+    from gpdsl.evolve.rundir import read_run
+    from gpdsl.show.runspec import (RunSpec, ShowError, read_generations, resolve_spec,
+                                    run_seconds)
+    from gpdsl.world.simulate import evaluate
+    from pathlib import Path
+
+    run = read_run(Path(rundir))
+    gens = read_generations(rundir)
+    if not gens:
+        raise ShowError("no generation has finished yet: nothing to report", rundir)
+    module, creature, best, fitness = resolve_spec(RunSpec(rundir))
+    secs = seconds if seconds is not None else run_seconds(rundir)
+    result = evaluate(creature, best, secs, trajectory=True)
+    assert result.trajectory is not None
+    sc = make_scene(result.trajectory, creature, fitness=result.fitness,
+                    distance=result.distance, exploded=result.exploded)
+    last = gens[-1]
+    title = f"gpdsl run: {run['creature']} ({run['genome']})"
+    opts = run.get("options", {})
+    population = opts.get("population") if isinstance(opts.get("population"), int) else None
+    opt_rows = "".join(f"<tr><td>{_esc(str(k))}</td><td>{_esc(str(v))}</td></tr>"
+                       for k, v in opts.items())
+    replay = ("" if math.isclose(result.fitness, fitness, rel_tol=1e-9, abs_tol=1e-9)
+              else f" (replayed here: {result.fitness:.6g})")
+    body = f"""<h1>{_esc(title)}</h1>
+<p class="gp-meta">source {_esc(str(run['source']))} · {len(gens)} generation(s), the last
+ {last['generation']} · best fitness {fitness:.6g}{_esc(replay)} · run directory
+ {_esc(rundir)}</p>
+<h2>Fitness</h2>
+{_charts(gens, population)}
+{_table(gens)}
+<details><summary>options</summary><table class="gp-table"><tbody>{opt_rows}</tbody>
+</table></details>
+<h2>The best program</h2>
+<pre>{_esc(format(best))}</pre>
+<h2>What changed since the previous best</h2>
+{_previous(rundir, gens, best)}
+<h2>The best program, played</h2>
+{player_section(sc, best, creature)}
+{player_script()}"""
+    return page(title, body, REPORT_CSS)
