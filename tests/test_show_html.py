@@ -1,0 +1,220 @@
+"""The player page: escaping of anything a program can say, the source hooks the
+script highlights, and the scene's invariants (the camera follows, everything
+drawn fits in the picture)."""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+import re
+from html.parser import HTMLParser
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from gpdsl import check, format, parse
+from gpdsl.show.chart import nice_ticks
+from gpdsl.show.player import json_for_html, player_page, source_html
+from gpdsl.show.scene import CAMERA_WINDOW, scene, spring_path, view_scale, world_point
+from gpdsl.strategies import controllers, creatures, sequences
+from gpdsl.syntax import ast as A
+from gpdsl.world.simulate import evaluate
+from tests.conftest import examples
+from tests.show_support import embedded_scene, external_refs
+
+json_values = st.recursive(
+    st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False, allow_infinity=False)
+    | st.text(),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(), inner, max_size=4),
+    max_leaves=20)
+
+
+@settings(max_examples=examples(1000))
+@given(json_values)
+def test_json_for_html_round_trips_and_cannot_close_a_script(data) -> None:
+    text = json_for_html(data)
+    assert json.loads(text) == data
+    assert not set(text) & set("<>&")
+
+
+@settings(max_examples=examples(200))
+@given(st.sampled_from(["</script>", "<!--", "</SCRIPT >", "]]>", "<script>alert(1)</script>",
+                        "&amp;", "\u2028", '"\'`']))
+def test_hostile_text_in_the_scene_stays_data(evil: str) -> None:
+    sc = {"frames": {"t": [0.0]}, "creature": evil}
+    text = json_for_html(sc)
+    assert "</" not in text and "<!--" not in text
+    assert json.loads(text)["creature"] == evil
+
+
+HOSTILE = """\
+# </script><script>alert("creature")</script> <!-- & <b>bold</b>
+creature __import__ {
+    bone class (0.0, 30.0) -> (40.0, 30.0)  # </script><img src=x onerror=alert(1)>
+    bone lambda (40.0, 30.0) -> (40.0, 0.0)
+    bone script (0.0, 30.0) -> (0.0, 0.0)
+    joint def class.end lambda.start
+    joint __init__ class.start script.start
+    spring self class.mid lambda.end
+    claw None lambda.end
+    angular return def
+    motor yield __init__
+}
+
+# </script><script>alert("sequence")</script>
+sequence eval for __import__ every 0.1 {
+    self.contract None.grip return.stretch yield.forward nop self.stretch None.release
+    # <!-- </style></pre> -->
+}
+
+controller exec for __import__ {  # </pre><script>alert(2)</script>
+    # &lt;script&gt; stays as typed
+    self = if contact(script) then -2.0 else angle(def) * 2.0
+    None = contact(lambda)
+    return = elevation(class) - 30.0
+    yield = 2.0
+}
+"""
+
+
+class _Tags(HTMLParser):
+    def __init__(self) -> None:
+        super().__init__()
+        self.tags: list[tuple[str, dict]] = []
+
+    def handle_starttag(self, tag: str, attrs: list) -> None:
+        self.tags.append((tag, dict(attrs)))
+
+
+def _hostile_pages() -> dict[str, str]:
+    module = check(parse(HOSTILE))
+    creature = module.creature("__import__")
+    assert creature is not None
+    pages = {}
+    for ctl in module.controllers:
+        r = evaluate(creature, ctl, 0.5, trajectory=True)
+        sc = scene(r.trajectory, creature, fitness=r.fitness, distance=r.distance)
+        pages[ctl.name] = player_page(sc, ctl, creature)
+    return pages
+
+
+def test_hostile_names_and_comments_cannot_inject_markup() -> None:
+    pages = _hostile_pages()
+    assert set(pages) == {"eval", "exec"}
+    assert 'alert(&quot;sequence&quot;)' in pages["eval"]
+    assert "&amp;lt;script&amp;gt; stays as typed" in pages["exec"]
+    for page in pages.values():
+        # exactly the two scripts the page is built with: the scene and the player
+        assert len(re.findall(r"<script\b", page, re.I)) == 2
+        assert len(re.findall(r"</script", page, re.I)) == 2
+        assert "<script>alert" not in page
+        assert "<img" not in page and "<b>" not in page and "<!--" not in page
+        assert "&lt;/script&gt;&lt;img src=x onerror=alert(1)&gt;" in page  # creature source
+        parser = _Tags()
+        parser.feed(page)
+        assert {t for t, _ in parser.tags} <= {
+            "html", "head", "meta", "link", "title", "style", "body", "main", "h1", "p",
+            "section", "div", "canvas", "button", "input", "label", "select", "option",
+            "output", "span", "i", "pre", "table", "tbody", "tr", "td", "details", "summary",
+            "script"}
+        assert not [a for _, attrs in parser.tags for a in attrs if a.startswith("on")]
+        assert external_refs(page) == []
+        sc = embedded_scene(page)
+        assert [b["name"] for b in sc["bones"]] == ["class", "lambda", "script"]
+        assert [c["name"] for c in sc["components"]] == ["self", "None", "return", "yield"]
+
+
+def _plain(fragment: str) -> str:
+    return html.unescape(re.sub(r"<[^>]+>", "", fragment))
+
+
+@settings(max_examples=examples(200))
+@given(st.data())
+def test_source_hooks_mark_every_op_code_and_change_no_text(data) -> None:
+    creature = data.draw(creatures(max_bones=4))
+    if not creature.active:
+        return
+    seq = data.draw(sequences(creature, max_length=60))
+    out = source_html(seq)
+    assert _plain(out) == format(seq).rstrip("\n")
+    ops = re.findall(r'<span class="gp-op" data-op="(\d+)">([^<]*)</span>', out)
+    assert [int(i) for i, _ in ops] == list(range(len(seq.codes)))
+    assert [html.unescape(w) for _, w in ops] == [seq.table.name(c) for c in seq.codes]
+
+
+@settings(max_examples=examples(200))
+@given(st.data())
+def test_source_hooks_mark_every_tree_target(data) -> None:
+    creature = data.draw(creatures(max_bones=4))
+    if not creature.active:
+        return
+    ctl = data.draw(controllers(creature, max_size=25))
+    out = source_html(ctl)
+    assert _plain(out) == format(ctl).rstrip("\n")
+    marked = re.findall(r'<span class="gp-comp" data-c="(\d+)">([^<]*)</span>', out)
+    assert [(int(i), html.unescape(n)) for i, n in marked] == \
+        [(i, p.name) for i, p in enumerate(creature.active)]
+
+
+@settings(max_examples=examples(100))
+@given(st.data())
+def test_scene_camera_follows_and_everything_fits(data) -> None:
+    creature = data.draw(creatures(max_bones=4))
+    ctl = data.draw(sequences(creature, max_length=12) if creature.active and data.draw(
+        st.booleans()) else controllers(creature, max_size=10))
+    r = evaluate(creature, ctl, 0.5, trajectory=True)
+    sc = scene(r.trajectory, creature, fitness=r.fitness, distance=r.distance,
+               exploded=r.exploded)
+    fr = sc["frames"]
+    n = len(r.trajectory["frames"])
+    assert len(fr["t"]) == len(fr["cam"]) == len(fr["bones"]) == n
+    w = round(CAMERA_WINDOW / sc["frame_dt"])
+    xs = [c[0] for c in fr["com"]]
+    for k, cam in enumerate(fr["cam"]):
+        near = xs[max(0, k - w): k + w + 1]
+        assert min(near) - 0.01 <= cam <= max(near) + 0.01
+    width, height = 640, 360
+    s = view_scale(sc["view"], width, height)
+    floor_y = height * (1 - sc["view"]["floor"])
+    for k in range(n):
+        pose, cam = fr["bones"][k], fr["cam"][k]
+        for i, b in enumerate(sc["bones"]):
+            for local in (b["a"], b["b"]):
+                x, y = world_point(pose, i, local)
+                px = (x - cam) * s + width / 2
+                py = floor_y - y * s
+                assert -0.5 <= px - b["r"] * s and px + b["r"] * s <= width + 0.5
+                assert py - b["r"] * s >= -0.5
+
+
+@given(st.tuples(st.floats(-1e3, 1e3), st.floats(-1e3, 1e3)),
+       st.tuples(st.floats(-1e3, 1e3), st.floats(-1e3, 1e3)), st.floats(0.5, 20))
+def test_spring_path_runs_from_end_to_end_within_its_width(a, b, width) -> None:
+    pts = spring_path(a, b, width)
+    assert pts[0] == a and pts[-1] == b
+    length = math.dist(a, b)
+    if length < 1e-9:
+        return
+    for p in pts:  # distance from the line through a and b
+        cross = (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0])
+        assert abs(cross) / length <= width / 2 + 1e-6 * (1 + length)
+
+
+@given(st.floats(-1e7, 1e7), st.floats(0, 1e7))
+def test_nice_ticks_cover_the_range_evenly(lo: float, span: float) -> None:
+    hi = lo + span
+    t = nice_ticks(lo, hi)
+    assert t[0] <= lo + 1e-9 * (1 + abs(lo)) and t[-1] >= hi - 1e-9 * (1 + abs(hi))
+    assert 2 <= len(t) <= 12
+    steps = {round(t[i + 1] - t[i], 6) for i in range(len(t) - 1)}
+    assert max(steps) - min(steps) <= 1e-6 * (1 + max(abs(lo), abs(hi)))
+
+
+def test_comments_inside_a_sequence_are_kept_escaped_and_not_marked() -> None:
+    module = check(parse(HOSTILE))
+    seq = module.find("eval")
+    assert isinstance(seq, A.Sequence)
+    out = source_html(seq)
+    assert out.count('class="gp-op"') == len(seq.codes) == 7
+    assert "&lt;!-- &lt;/style&gt;&lt;/pre&gt; --&gt;" in out  # the comment kept, escaped
