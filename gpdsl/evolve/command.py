@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -141,11 +140,13 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=_cmd_evolve, _parser=p)
 
 
-def _flags(message: str) -> str:
-    """Option field names in a message, spelled as the command-line flags."""
-    for key, flag in sorted(OPTION_FLAGS.items(), key=lambda kv: -len(kv[0])):
-        message = re.sub(rf"(?<![\w-]){key}(?!\w)", flag, message)
-    return message
+def _flags(err: ValueError) -> str:
+    """An option error with the options spelled as command-line flags."""
+    from gpdsl.evolve.options import OptionError
+
+    if isinstance(err, OptionError):
+        return err.spelled(lambda key: OPTION_FLAGS[key])
+    return str(err)
 
 
 def _given(args: argparse.Namespace) -> dict[str, Any]:
@@ -209,7 +210,7 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
     try:
         options = Options(**_given(args))
     except ValueError as err:
-        parser.error(_flags(str(err)))
+        parser.error(_flags(err))
     target = Path(args.out) if args.out is not None else default_out(
         args.creature, args.genome, options.seed)
     try:
@@ -220,7 +221,7 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
     except ValueError as err:  # e.g. more seed controllers than the population holds
         if target.exists():
             raise
-        parser.error(_flags(str(err)))
+        parser.error(_flags(err))
     except KeyboardInterrupt:
         if target.exists():
             print(f"interrupted; continue with: gpdsl evolve --resume {target}",

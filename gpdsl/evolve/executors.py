@@ -73,6 +73,14 @@ def _creature(creature_text: str, name: str) -> A.Creature:
     return creature
 
 
+def _is_sequence(text: str) -> bool:
+    for line in text.splitlines():
+        word = line.strip()
+        if word and not word.startswith("#"):
+            return word.startswith("sequence")
+    return False
+
+
 def evaluate_texts(creature_text: str, name: str, texts: Sequence[str],
                    seconds: float | None) -> list[Result]:
     """Evaluate genotypes given as canonical source on the creature given as
@@ -85,7 +93,7 @@ def evaluate_texts(creature_text: str, name: str, texts: Sequence[str],
     out: list[Result] = []
     for text in texts:
         # A sequence's op-codes are resolved against a creature in the same text.
-        source = text + "\n" + creature_text if text.startswith("sequence") else text
+        source = text + "\n" + creature_text if _is_sequence(text) else text
         decl = parse(source, filename="<genotype>").decls[0]
         assert isinstance(decl, (A.Controller, A.Sequence))
         r = evaluate(creature, decl, seconds)

@@ -32,27 +32,43 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from collections.abc import Callable
 from typing import Any
 
 from gpdsl.genome.limits import Limits
 
-__all__ = ["Options", "GENOMES"]
+__all__ = ["Options", "OptionError", "GENOMES"]
 
 GENOMES = ("tree", "sequence")
 
 
+class OptionError(ValueError):
+    """An invalid option value. The message names options as ``{field}``
+    placeholders so each front end spells them its own way: ``p_mut`` in
+    Python, ``--p-mut`` on the command line (:meth:`spelled`)."""
+
+    def __init__(self, template: str, **values: Any) -> None:
+        self.template, self.values = template, values
+        super().__init__(self.spelled(lambda key: key))
+
+    def spelled(self, spell: Callable[[str], str]) -> str:
+        names = {f.name: spell(f.name) for f in dataclasses.fields(Options)}
+        return self.template.format(**names, **self.values)
+
+
 def _int(name: str, value: Any, low: int, high: int | None = None) -> None:
     if not isinstance(value, int) or isinstance(value, bool):
-        raise ValueError(f"{name} must be an integer, found {value!r}")
+        raise OptionError(f"{{{name}}} must be an integer, found {{v!r}}", v=value)
     if value < low or (high is not None and value > high):
         bound = f"between {low} and {high}" if high is not None else f"at least {low}"
-        raise ValueError(f"{name} must be {bound}, found {value}")
+        raise OptionError(f"{{{name}}} must be {bound}, found {{v}}", v=value)
 
 
 def _rate(name: str, value: Any) -> None:
     if not isinstance(value, (int, float)) or isinstance(value, bool) \
             or not 0.0 <= value <= 1.0:
-        raise ValueError(f"{name} must be a probability between 0 and 1, found {value!r}")
+        raise OptionError(f"{{{name}}} must be a probability between 0 and 1, found {{v!r}}",
+                          v=value)
 
 
 def _seconds(name: str, value: Any) -> None:
@@ -60,13 +76,14 @@ def _seconds(name: str, value: Any) -> None:
         return
     if not isinstance(value, (int, float)) or isinstance(value, bool) \
             or not (math.isfinite(value) and 0 < value <= 3600):
-        raise ValueError(f"{name} must be a number of seconds in (0, 3600], found {value!r}")
+        raise OptionError(f"{{{name}}} must be a number of seconds in (0, 3600], "
+                          f"found {{v!r}}", v=value)
 
 
 @dataclass(frozen=True, slots=True)
 class Options:
     """The options of a run (see the module notes for the defaults). Invalid
-    values raise ``ValueError`` naming the option."""
+    values raise :class:`OptionError` (a ``ValueError``) naming the option."""
 
     population: int = 100
     generations: int = 50
@@ -95,22 +112,22 @@ class Options:
         _int("tournament", self.tournament, 1)
         _int("elitism", self.elitism, 0)
         if self.population > 1 and self.elitism >= self.population:
-            raise ValueError(f"elitism ({self.elitism}) must be smaller than the population "
-                             f"({self.population}), or no offspring is ever made")
+            raise OptionError("{elitism} ({e}) must be smaller than {population} ({n}), "
+                              "or no offspring is ever made", e=self.elitism, n=self.population)
         if self.population == 1 and self.elitism > 1:
-            raise ValueError("elitism cannot exceed a population of 1")
+            raise OptionError("{elitism} cannot exceed a {population} of 1")
         _int("max_depth", self.max_depth, 1)
         _int("max_size", self.max_size, 1)
         _int("max_length", self.max_length, 1)
         _int("init_min_depth", self.init_min_depth, 1)
         _int("init_max_depth", self.init_max_depth, self.init_min_depth)
         if self.init_max_depth > self.max_depth:
-            raise ValueError(f"init_max_depth ({self.init_max_depth}) exceeds max_depth "
-                             f"({self.max_depth})")
+            raise OptionError("{init_max_depth} ({a}) exceeds {max_depth} ({b})",
+                              a=self.init_max_depth, b=self.max_depth)
         _int("init_length", self.init_length, 1)
         if self.init_length > self.max_length:
-            raise ValueError(f"init_length ({self.init_length}) exceeds max_length "
-                             f"({self.max_length})")
+            raise OptionError("{init_length} ({a}) exceeds {max_length} ({b})",
+                              a=self.init_length, b=self.max_length)
         _seconds("seconds", self.seconds)
         _seconds("every", self.every)
         for key in ("seconds", "every"):
