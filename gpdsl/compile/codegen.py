@@ -30,6 +30,7 @@ import builtins
 import functools
 import itertools
 import math
+import threading
 import types
 from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
@@ -239,23 +240,28 @@ class _Code:
     source: str
 
 
+#: Keyed by the trees themselves: structural hashing and equality, so a tree
+#: rebuilt by crossover equal to one seen before is not compiled again.
 _CACHE: OrderedDict[tuple[bool, tuple[A.Expr, ...]], _Code] = OrderedDict()
+_CACHE_LOCK = threading.Lock()
 
 
 def _build(trees: tuple[A.Expr, ...], raw: bool) -> _Code:
     key = (raw, trees)
-    hit = _CACHE.get(key)
-    if hit is not None:
-        _CACHE.move_to_end(key)
-        return hit
+    with _CACHE_LOCK:
+        hit = _CACHE.get(key)
+        if hit is not None:
+            _CACHE.move_to_end(key)
+            return hit
     sensors, text = generate(trees, raw=raw)
     namespace = dict(_GLOBALS)
     namespace["_TAB"] = _table(tuple(3 if t.type is A.Type.NUM else 2 for t in trees))
     exec(builtins.compile(text, "<gpdsl controller>", "exec"), namespace)  # noqa: S102
     entry = _Code(sensors, namespace["_run"].__code__, namespace, text)
-    _CACHE[key] = entry
-    if len(_CACHE) > CACHE_SIZE:
-        _CACHE.popitem(last=False)
+    with _CACHE_LOCK:
+        _CACHE[key] = entry
+        if len(_CACHE) > CACHE_SIZE:
+            _CACHE.popitem(last=False)
     return entry
 
 
@@ -265,7 +271,8 @@ def _function(entry: _Code, name: str) -> Callable[..., Any]:
 
 def clear_cache() -> None:
     """Forget compiled trees (for benchmarks that time compilation)."""
-    _CACHE.clear()
+    with _CACHE_LOCK:
+        _CACHE.clear()
 
 
 class CompiledController(Protocol):
