@@ -103,6 +103,25 @@ def test_gif_delays_add_up_to_the_animation_time(n: int, fps: float) -> None:
     assert abs(sum(d) - n * 1000 / fps) <= 10
 
 
+def test_a_still_picture_still_gets_every_frame() -> None:
+    # Nothing moves, the clock and the progress bar are too small to differ: only
+    # the parity pixel keeps Pillow from merging neighbouring frames.
+    traj = _traj_scene(2.5)
+    still = {k: [v[0]] * len(v) for k, v in traj["frames"].items()}
+    sc = dict(traj, frames=still)
+    with Image.open(io.BytesIO(gif_bytes(sc, 50, (32, 18)))) as im:
+        assert im.n_frames == 126
+        im.seek(0)
+        a = im.convert("RGB")
+        im.seek(1)
+        b = im.convert("RGB")
+    diff = [(x, y) for x in range(32) for y in range(18)
+            if a.getpixel((x, y)) != b.getpixel((x, y))]
+    assert (31, 0) in diff
+    pa, pb = a.getpixel((31, 0)), b.getpixel((31, 0))
+    assert max(abs(u - v) for u, v in zip(pa, pb)) == 1  # one shade: invisible
+
+
 def test_exploded_animation_gif_stops_where_the_trajectory_stops() -> None:
     traj = _traj_scene(1.0)
     short = dict(traj, seconds=0.5, frames={k: v[:31] for k, v in traj["frames"].items()})

@@ -14,8 +14,9 @@ trajectory frame nearest to that time. Both ends are included, so a GIF starts
 where the animation starts and ends where it ends.
 
 Pillow merges consecutive identical frames into one (adding their durations),
-which would make the count depend on the motion; every frame therefore carries
-its time (two decimals: distinct for any ``fps <= MAX_FPS``) and a progress bar.
+which would make the count depend on the motion (a creature at rest, a GIF too
+small to show the clock). So the top-right pixel of every other frame is one
+shade darker than the background: invisible, and no two neighbours are equal.
 GIF delays are whole centiseconds, so each frame's delay is the difference of
 the rounded start times of it and the next: the total stays exact
 (``7, 7, 6, ...`` cs at 15 fps rather than ``7, 7, 7`` drifting 5 % slow).
@@ -54,12 +55,13 @@ def _rgb(color: str) -> tuple[int, int, int]:
     return (int(c[0:2], 16), int(c[2:4], 16), int(c[4:6], 16))
 
 
-def _palette() -> Any:
-    """A "P" image whose palette is the style's colours plus their pairwise blends
-    at 1/3 and 2/3: what anti-aliased edges between any two of them look like."""
+def _palette() -> tuple[Any, int]:
+    """A "P" image whose palette is the style's colours (the background first) plus
+    their pairwise blends at 1/3 and 2/3, what anti-aliased edges between any two
+    of them look like; and the index of the marker shade (see :data:`_MARK`)."""
     from PIL import Image
 
-    base: list[tuple[int, int, int]] = []
+    base: list[tuple[int, int, int]] = [_rgb(STYLE["background"])]
     for v in STYLE.values():
         for c in (v if isinstance(v, list) else [v]):
             rgb = _rgb(c)
@@ -72,12 +74,14 @@ def _palette() -> Any:
             for f in (1 / 3, 2 / 3):
                 colors.append((round(a[0] + (b[0] - a[0]) * f), round(a[1] + (b[1] - a[1]) * f),
                                round(a[2] + (b[2] - a[2]) * f)))
-    colors = colors[:256]
+    colors = colors[:255]
+    bg = base[0]
+    colors.append((bg[0] - 1, bg[1] - 1, bg[2] - 1))  # the marker shade
     flat = [v for c in colors for v in c]
     flat.extend([0] * (768 - len(flat)))
     pal = Image.new("P", (1, 1))
     pal.putpalette(flat)
-    return pal
+    return pal, len(colors) - 1
 
 
 def _font(size: int) -> Any:
@@ -100,12 +104,14 @@ class _Painter:
         self.size = (width, height)
         self.im = Image.new("RGB", (self.w, self.h))
         self.draw = ImageDraw.Draw(self.im)
-        self.u = max(1.0, self.h / 360)  # one pixel of the player's 640x360 design
+        # One pixel of the player's 640x360 design, in output pixels (never less
+        # than one, so small GIFs keep legible labels), times the supersampling.
+        self.u = max(1.0, height / 360) * _SS
         self.scale = view_scale(scene["view"], self.w, self.h)
         self.floor_y = self.h * (1 - scene["view"]["floor"])
         self.small = _font(max(8, round(11 * self.u)))
         self.hud = _font(max(8, round(13 * self.u)))
-        self.pal = _palette()
+        self.pal, self.mark = _palette()
         self.c: dict[str, Any] = {k: (_rgb(v) if isinstance(v, str) else [_rgb(x) for x in v])
                   for k, v in STYLE.items()}
 
@@ -123,7 +129,7 @@ class _Painter:
         self._disc(a, r, fill=color)
         self._disc(b, r, fill=color)
 
-    def frame(self, k: int, progress: float) -> Any:
+    def frame(self, k: int, progress: float, parity: bool) -> Any:
         sc, c, d, u, s = self.scene, self.c, self.draw, self.u, self.scale
         fr = sc["frames"]
         w, h, fy = self.w, self.h, self.floor_y
@@ -195,7 +201,11 @@ class _Painter:
         small = self.im.reduce(_SS) if _SS > 1 else self.im.copy()
         from PIL import Image
 
-        return small.quantize(palette=self.pal, dither=Image.Dither.NONE)
+        out = small.quantize(palette=self.pal, dither=Image.Dither.NONE)
+        # The marker: frame parity in the top-right pixel (background or a shade
+        # one unit darker), so no two consecutive frames are ever identical.
+        out.putpixel((self.size[0] - 1, 0), self.mark if parity else 0)
+        return out
 
 
 def render_frames(scene: dict[str, Any], fps: float, size: tuple[int, int]) -> list[Any]:
@@ -211,7 +221,7 @@ def render_frames(scene: dict[str, Any], fps: float, size: tuple[int, int]) -> l
     out = []
     for k in range(n):
         idx = min(n_traj - 1, round(k / fps / dt))
-        out.append(painter.frame(idx, k / (n - 1) if n > 1 else 1.0))
+        out.append(painter.frame(idx, k / (n - 1) if n > 1 else 1.0, k % 2 == 1))
     return out
 
 
