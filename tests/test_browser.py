@@ -35,7 +35,9 @@ pytestmark = pytest.mark.skipif(
 
 @pytest.fixture(scope="module")
 def browser(tmp_path_factory) -> Any:
-    webdriver = pytest.importorskip("selenium.webdriver")
+    # Where Chromium is installed, Selenium must be too (the test extra has it):
+    # a missing driver library is a broken setup, not a reason to skip.
+    from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 
     opts = webdriver.ChromeOptions()
