@@ -168,6 +168,15 @@ def test_a_file_with_one_controller_needs_no_controller_option(tmp_path: Path) -
     assert (tmp_path / "x.html").exists()
 
 
+def test_file_colon_name_names_the_controller(tmp_path: Path) -> None:
+    out = tmp_path / "m"
+    assert main(["play", f"{CREATURES}/walker.gp:march", "--seconds", "0.2", "--no-gif",
+                 "--out", str(out)]) == 0
+    assert embedded_scene(Path(f"{out}.html").read_text())["controller"] == "march"
+    assert main(["play", f"{CREATURES}/walker.gp:march", "--controller", "trot",
+                 "--no-gif", "--out", str(out)]) == 1
+
+
 @pytest.mark.parametrize(("argv", "message"), [
     (["--controller", "nope"], "no controller 'nope'"),
     ([], "2 controllers to choose from (trot, march)"),

@@ -134,8 +134,13 @@ def _play_target(args: argparse.Namespace
         if run.generation is not None:
             stem += f"-gen{run.generation}"
         return creature, ctl, seconds, f"{stem}-{ctl.name}"
-    module = check(load(args.spec))
-    name = args.controller
+    path, name = args.spec, args.controller
+    if not os.path.exists(path) and ":" in path:  # FILE:NAME, as diff takes it
+        path, _, name = path.rpartition(":")
+        if args.controller is not None and args.controller != name:
+            raise ShowError("the controller is named twice (FILE:NAME and --controller)",
+                            args.spec)
+    module = check(load(path))
     if name is None:
         ctls = module.controllers
         if args.creature is not None:
@@ -143,7 +148,7 @@ def _play_target(args: argparse.Namespace
         if len(ctls) != 1:
             names = ", ".join(c.name for c in ctls) or "none"
             raise ShowError(f"{len(ctls)} controllers to choose from ({names}); name one "
-                            f"with --controller", args.spec)
+                            f"with --controller", path)
         name = ctls[0].name
     creature, ctl = resolve(module, name, args.creature)
     return creature, ctl, args.seconds, f"{creature.name}-{ctl.name}"
@@ -214,7 +219,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "play", help="simulate a controller and write an HTML player and an animated GIF",
         description="Simulate a controller on its creature and write PATH.html (a "
-                    "self-contained player) and PATH.gif. SPEC is a FILE or a run "
+                    "self-contained player) and PATH.gif. SPEC is a FILE (with "
+                    "--controller NAME, unless it has one controller), FILE:NAME, or a run "
                     "directory: RUNDIR (its best), RUNDIR@GEN (best of generation GEN) or "
                     "RUNDIR@GEN:NAME.")
     p.add_argument("spec", metavar="SPEC")
