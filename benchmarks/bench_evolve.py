@@ -1,12 +1,14 @@
 """The evolution engine: parallel speed-up, the README demo's wall time, and memory.
 
 1. **Speed-up.** The same run (the example walker, tree genome, ten-second
-   evaluations) with evaluation in this process (``--workers 1``), on a pool of
-   one process and on a pool of two, interleaved over ``--rounds`` rounds (the
-   machine is shared: medians are printed). Rates are simulated evaluations per
-   second of evaluation time, generation 0 excluded (it pays for starting the
-   pool). The three run directories must be identical, or the benchmark fails.
-   Target: two processes >= 1.8x the in-process rate on two cores.
+   evaluations) with ``--workers 1`` (in this process) and ``--workers 2`` (this
+   process and a pool of one), and for reference on user-supplied pools of one
+   and two processes (all work sent as text, the parent idle), interleaved over
+   ``--rounds`` rounds (the machine is shared: medians are printed). Rates are
+   simulated evaluations per second of evaluation time, generation 0 excluded
+   (it pays for starting the pool). All run directories must be identical, or
+   the benchmark fails. Target: ``--workers 2`` >= 1.8x ``--workers 1`` on two
+   cores.
 2. **README demo.** ``gpdsl evolve creatures/walker.gp --creature walker --genome
    tree --generations 30`` (default population) as a subprocess, wall time.
 3. **Memory.** A 1,000-individual run over ``--memory-generations`` generations
@@ -55,19 +57,23 @@ def _warm(pool: cf.ProcessPoolExecutor, n: int) -> None:
     list(pool.map(time.sleep, [0.2] * n))
 
 
+CONFIGS = ("--workers 1", "--workers 2", "pool of 1", "pool of 2")
+
+
 def speedup(rounds: int, population: int, generations: int) -> None:
     options = {"population": population, "generations": generations, "seed": 0}
-    rates: dict[str, list[float]] = {"in-process": [], "1 process": [], "2 processes": []}
+    rates: dict[str, list[float]] = {label: [] for label in CONFIGS}
     reference: dict[str, bytes] | None = None
     spawn = multiprocessing.get_context("spawn")
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(rounds):
-            for label in rates:
+            for label in CONFIGS:
                 out = Path(tmp) / f"{label}-{r}".replace(" ", "-")
-                if label == "in-process":
-                    evolve(WALKER, "walker", "tree", out=out, workers=1, **options)
+                if label.startswith("--workers"):
+                    evolve(WALKER, "walker", "tree", out=out, workers=int(label[-1]),
+                           **options)
                 else:
-                    n = 1 if label == "1 process" else 2
+                    n = int(label[-1])
                     with cf.ProcessPoolExecutor(n, mp_context=spawn) as pool:
                         _warm(pool, n)
                         evolve(WALKER, "walker", "tree", out=out, executor=pool, workers=n,
@@ -80,14 +86,18 @@ def speedup(rounds: int, population: int, generations: int) -> None:
                     raise SystemExit(f"FAIL: the {label} run differs from the first run")
     med = {k: statistics.median(v) for k, v in rates.items()}
     print(f"speed-up run: walker, tree genome, population {population}, "
-          f"{generations} generations, 10 s evaluations, {rounds} round(s)")
+          f"{generations} generations, 10 s evaluations, {rounds} round(s), medians")
+    notes = {"--workers 1": "in this process, ASTs, no parsing",
+             "--workers 2": "this process + a pool of 1",
+             "pool of 1": "reference: text to one pool process, parent idle",
+             "pool of 2": "reference: text to two pool processes, parent idle"}
     for label, value in med.items():
-        print(f"  {label:12s} {value:7.1f} evaluations/s  "
-              f"(rounds: {', '.join(f'{x:.1f}' for x in rates[label])})")
-    print("  run directories identical across executors: yes")
-    print(f"speed-up 2 processes / in-process: {med['2 processes'] / med['in-process']:.2f}x"
-          f"  (target >= 1.8x)")
-    print(f"speed-up 2 processes / 1 process:  {med['2 processes'] / med['1 process']:.2f}x")
+        print(f"  {label:12s} {value:7.1f} evaluations/s  ({notes[label]}; rounds: "
+              f"{', '.join(f'{x:.1f}' for x in rates[label])})")
+    print("  run directories identical across all of them: yes")
+    print(f"speed-up --workers 2 / --workers 1: "
+          f"{med['--workers 2'] / med['--workers 1']:.2f}x  (target >= 1.8x)")
+    print(f"speed-up pool of 2 / pool of 1:     {med['pool of 2'] / med['pool of 1']:.2f}x")
 
 
 def demo() -> None:

@@ -23,6 +23,7 @@ generation and to move the progress bar smoothly.
 
 from __future__ import annotations
 
+import collections
 import concurrent.futures as cf
 import functools
 import math
@@ -46,6 +47,11 @@ Result = tuple[float, bool]
 MAX_BATCH = 8
 #: Aim for this many tasks per worker and generation (load balance at the end).
 TASKS_PER_WORKER = 4
+#: A local process pool costs a fraction of a millisecond per task: one simulation
+#: per task balances best.
+LOCAL_BATCH = 1
+#: Tasks queued per pool process while this process evaluates its share.
+IN_FLIGHT = 2
 
 
 def usable_cpus() -> int:
@@ -56,8 +62,9 @@ def usable_cpus() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def batch_size(n: int, workers: int) -> int:
-    return max(1, min(MAX_BATCH, math.ceil(n / (max(1, workers) * TASKS_PER_WORKER))))
+def batch_size(n: int, workers: int, max_batch: int = MAX_BATCH) -> int:
+    """Simulations per task for ``n`` of them on ``workers`` workers."""
+    return max(1, min(max_batch, math.ceil(n / (max(1, workers) * TASKS_PER_WORKER))))
 
 
 # --- the worker side ----------------------------------------------------------------
@@ -98,7 +105,26 @@ def evaluate_texts(creature_text: str, name: str, texts: Sequence[str],
         assert isinstance(decl, (A.Controller, A.Sequence))
         r = evaluate(creature, decl, seconds)
         out.append((r.fitness, r.exploded))
+    forget_compiled()
     return out
+
+
+def forget_compiled() -> None:
+    """Empty the compiler's cache of generated code. The engine never evaluates a
+    genotype twice (its own cache answers repeats), so the compiler's cache
+    would only hold up to 2,048 dead controllers (some 11 KiB each): emptied
+    after each generation, memory stays flat from the first generation on."""
+    from gpdsl.compile.codegen import clear_cache
+
+    clear_cache()
+
+
+def _ignore_sigint() -> None:
+    # Ctrl-C is the parent's to handle (it shuts the pool down); workers killed by
+    # it mid-task would only print tracebacks.
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _evaluate_asts(creature: A.Creature, genotypes: Sequence[A.Controller | A.Sequence],
@@ -144,6 +170,7 @@ class InlineEvaluator:
         for _, genotype in items:
             out.extend(_evaluate_asts(self.creature, (genotype,), self.seconds))
             done(1)
+        forget_compiled()
         return out
 
     def close(self) -> None:
@@ -151,43 +178,79 @@ class InlineEvaluator:
 
 
 class ExecutorEvaluator:
-    """Evaluation through any :class:`concurrent.futures.Executor`, sending text."""
+    """Evaluation through any :class:`concurrent.futures.Executor`, sending text.
+
+    With ``share=True`` (the local process pool) this process evaluates too:
+    it would otherwise sit idle waiting for results, and it needs no parsing,
+    so ``--workers 2`` is this process and one pool process. The pool takes
+    batches from the front of the generation, this process from the back; each
+    result lands at its batch's index, so the order is the submission order
+    whoever evaluated what. Only a couple of batches per pool process are in
+    flight at a time, so the two ends meet with little waiting.
+    """
 
     def __init__(self, executor: cf.Executor, creature: A.Creature, seconds: float | None,
-                 workers: int, description: str, *, owned: bool,
+                 workers: int, description: str, *, owned: bool, share: bool = False,
+                 max_batch: int = MAX_BATCH,
                  closer: Callable[[], None] | None = None) -> None:
         from gpdsl.syntax.printer import format
 
         self.executor = executor
+        self.creature = creature
         self.creature_text = format(creature)
         self.name = creature.name
         self.seconds = seconds
         self.workers = workers
         self.description = description
         self._owned = owned
+        self._share = share
+        self._max_batch = max_batch
         self._closer = closer
+
+    def _submit(self, chunk: Sequence[tuple[str, A.Controller | A.Sequence]],
+                done: Callable[[int], None]) -> cf.Future[list[Result]]:
+        fut = self.executor.submit(evaluate_texts, self.creature_text, self.name,
+                                   [t for t, _ in chunk], self.seconds)
+        fut.add_done_callback(lambda f, n=len(chunk): done(n))
+        return fut
 
     def evaluate(self, items: Sequence[tuple[str, A.Controller | A.Sequence]],
                  done: Callable[[int], None]) -> list[Result]:
-        texts = [t for t, _ in items]
-        size = batch_size(len(texts), self.workers)
-        futures: list[cf.Future[list[Result]]] = []
+        size = batch_size(len(items), self.workers, self._max_batch)
+        batches = [items[i:i + size] for i in range(0, len(items), size)]
+        results: list[list[Result] | None] = [None] * len(batches)
+        futures: dict[int, cf.Future[list[Result]]] = {}
         try:
-            for start in range(0, len(texts), size):
-                chunk = texts[start:start + size]
-                fut = self.executor.submit(evaluate_texts, self.creature_text, self.name,
-                                           chunk, self.seconds)
-                fut.add_done_callback(lambda f, n=len(chunk): done(n))
-                futures.append(fut)
-            out: list[Result] = []
-            for fut in futures:  # submission order, whatever the finishing order
-                out.extend((float(f), bool(e)) for f, e in fut.result())
+            if not self._share:
+                for i, chunk in enumerate(batches):
+                    futures[i] = self._submit(chunk, done)
+            else:
+                queue = collections.deque(range(len(batches)))
+                depth = IN_FLIGHT * max(1, self.workers - 1)
+
+                def top_up() -> None:
+                    while queue and sum(not f.done() for f in futures.values()) < depth:
+                        i = queue.popleft()
+                        futures[i] = self._submit(batches[i], done)
+
+                top_up()
+                while queue:
+                    i = queue.pop()
+                    results[i] = _evaluate_asts(self.creature, [g for _, g in batches[i]],
+                                                self.seconds)
+                    done(len(batches[i]))
+                    top_up()
+            for i, fut in futures.items():
+                results[i] = [(float(f), bool(e)) for f, e in fut.result()]
         except BaseException:
-            for fut in futures:
+            for fut in futures.values():
                 fut.cancel()
             raise
-        if len(out) != len(texts):  # pragma: no cover - a broken executor
-            raise RuntimeError(f"executor returned {len(out)} results for {len(texts)}")
+        if self._share:
+            forget_compiled()
+        out = [r for batch in results for r in (batch or ())]
+        if len(out) != len(items):  # pragma: no cover - a broken executor
+            raise RuntimeError(f"executor returned {len(out)} results for {len(items)}")
         return out
 
     def close(self) -> None:
@@ -235,10 +298,10 @@ def open_evaluator(creature: A.Creature, seconds: float | None, *,
                    workers: int | None = None) -> Evaluator:
     """The evaluator for ``executor``:
 
-    * ``None`` or ``"process"``: a process pool of ``workers`` processes (default:
-      :func:`usable_cpus`), started with *spawn* (a fork would copy the parent's
-      threads and locks, the progress bar's among them); ``workers=1`` evaluates
-      in this process instead;
+    * ``None`` or ``"process"``: ``workers`` processes (default:
+      :func:`usable_cpus`): this one and a pool of ``workers - 1``, started with
+      *spawn* (a fork would copy the parent's threads and locks, the progress
+      bar's among them); ``workers=1`` evaluates in this process only;
     * ``"dask://HOST:PORT"``: the executor of a ``dask.distributed.Client``
       connected to that scheduler (its workers are the cluster's);
     * a :class:`concurrent.futures.Executor`: used as it is (``workers`` is then
@@ -257,9 +320,12 @@ def open_evaluator(creature: A.Creature, seconds: float | None, *,
             raise ValueError(f"workers must be at least 1, found {n}")
         if n == 1:
             return InlineEvaluator(creature, seconds)
-        pool = cf.ProcessPoolExecutor(max_workers=n,
-                                      mp_context=multiprocessing.get_context("spawn"))
-        return ExecutorEvaluator(pool, creature, seconds, n, f"{n} processes", owned=True)
+        pool = cf.ProcessPoolExecutor(max_workers=n - 1,
+                                      mp_context=multiprocessing.get_context("spawn"),
+                                      initializer=_ignore_sigint)
+        return ExecutorEvaluator(pool, creature, seconds, n,
+                                 f"{n} processes (this one and a pool of {n - 1})",
+                                 owned=True, share=True, max_batch=LOCAL_BATCH)
     address = parse_executor(executor)
     return _dask(address, creature, seconds)
 

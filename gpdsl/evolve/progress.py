@@ -1,8 +1,9 @@
 """Progress of a run on the terminal (rich), or nothing at all (``--quiet``).
 
 One bar per generation fills as evaluations finish (cache hits count at once),
-with the evaluations per second of this generation; when a generation is done
-a line stays behind with its best and mean fitness. Output goes to stderr, so a
+with the evaluations per second of this generation and the best and mean
+fitness of the last finished one; when a generation is done its bar stays
+behind, with its own best and mean. Output goes to stderr, so a
 script can still read stdout. Nothing here affects the run's result.
 """
 
@@ -21,17 +22,16 @@ class Reporter(Protocol):
     def finish(self, stats: dict[str, Any], rate: float) -> None:
         with self._lock:
             self._best, self._mean = _num(stats["best"]), _num(stats["mean"])
-            if self._task is not None:
-                gen = self.progress.tasks[-1].fields["gen"] if self.progress.tasks else ""
-                self.progress.remove_task(self._task)
-                self._task = None
-            else:  # pragma: no cover - finish without start
-                gen = str(stats["generation"])
-            # A finished generation leaves one plain line above the live bar.
-            self.progress.console.print(
-                f"gen {gen}  best {self._best}  mean {self._mean}  "
-                f"evaluated {stats['evaluations']} (cached {stats['cache_hits']})  "
-                f"{rate:,.1f} evals/s", highlight=False)
+            if self._task is None:  # pragma: no cover - finish without start
+                return
+            self.progress.update(self._task, rate=f"{rate:,.1f}", best=self._best,
+                                 mean=self._mean)
+            task = next(t for t in self.progress.tasks if t.id == self._task)
+            # The finished bar is printed above the live area, which then only ever
+            # holds the current generation: 50 generations never overflow a terminal.
+            self.progress.console.print(self.progress.make_tasks_table([task]))
+            self.progress.remove_task(self._task)
+            self._task = None
 
     def message(self, text: str) -> None: ...
     def close(self) -> None: ...
