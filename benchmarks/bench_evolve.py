@@ -17,7 +17,8 @@
    which must not grow with the generation number (populations stream to the run
    directory; the evaluation cache keeps only the last two generations).
 
-Run: ``python benchmarks/bench_evolve.py [--rounds N] [--skip-demo] [--skip-memory]``.
+Run: ``python benchmarks/bench_evolve.py [--rounds N] [--skip-speedup] [--skip-demo]
+[--skip-memory]``.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ import tempfile
 import time
 import tracemalloc
 from pathlib import Path
+from typing import Any
 
 from gpdsl.evolve.engine import evolve
 
@@ -61,7 +63,8 @@ CONFIGS = ("--workers 1", "--workers 2", "pool of 1", "pool of 2")
 
 
 def speedup(rounds: int, population: int, generations: int) -> None:
-    options = {"population": population, "generations": generations, "seed": 0}
+    options: dict[str, Any] = {"population": population, "generations": generations,
+                               "seed": 0}
     rates: dict[str, list[float]] = {label: [] for label in CONFIGS}
     reference: dict[str, bytes] | None = None
     spawn = multiprocessing.get_context("spawn")
@@ -151,12 +154,14 @@ def main() -> None:
     parser.add_argument("--population", type=int, default=60)
     parser.add_argument("--generations", type=int, default=4)
     parser.add_argument("--memory-generations", type=int, default=6)
+    parser.add_argument("--skip-speedup", action="store_true")
     parser.add_argument("--skip-demo", action="store_true")
     parser.add_argument("--skip-memory", action="store_true")
     args = parser.parse_args()
     print(f"load average at start: {', '.join(f'{x:.2f}' for x in os.getloadavg())} "
           f"({os.cpu_count()} CPUs)")
-    speedup(args.rounds, args.population, args.generations)
+    if not args.skip_speedup:
+        speedup(args.rounds, args.population, args.generations)
     if not args.skip_demo:
         demo()
     if not args.skip_memory:

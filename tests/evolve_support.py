@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CREATURES = os.path.join(ROOT, "creatures")
@@ -35,7 +36,7 @@ controller wriggle for worm {
 """
 
 #: Options of a small, fast run.
-SMALL = {"population": 12, "generations": 4}
+SMALL: dict[str, Any] = {"population": 12, "generations": 4}
 
 
 def write_program(folder: Path, text: str = WALKER2, name: str = "walker2.gp") -> Path:

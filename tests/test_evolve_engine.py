@@ -202,8 +202,9 @@ def _generations(draw: st.DrawFn) -> tuple[A.Creature, list[Individual], Options
     creature = draw(gs.creatures(max_bones=4))
     genome = draw(st.sampled_from(["tree", "sequence"]))
     n = draw(st.integers(1, 8))
-    strategy = gs.controllers(creature, max_size=12) if genome == "tree" \
-        else gs.sequences(creature, max_length=12)
+    strategy: st.SearchStrategy[A.Controller | A.Sequence] = (
+        gs.controllers(creature, max_size=12) if genome == "tree"
+        else gs.sequences(creature, max_length=12))
     genotypes = draw(st.lists(strategy, min_size=n, max_size=n))
     fitness = draw(st.lists(st.sampled_from([-1e6, 0.0, 1.5]) | st.floats(-100, 100),
                             min_size=n, max_size=n))
@@ -322,6 +323,6 @@ def test_gpdsl_evolve_is_the_engine(tmp_path: Path) -> None:
     import gpdsl.evolve.command  # noqa: F401  binds the package to gpdsl.evolve
 
     program = write_program(tmp_path)
-    result = gpdsl.evolve(program, "walker", "tree", out=tmp_path / "r", workers=1,
-                          population=4, generations=2)
+    result = gpdsl.evolve(program, "walker", "tree", out=tmp_path / "r",  # type: ignore[operator]
+                          workers=1, population=4, generations=2)
     assert result.generations == 2 and (tmp_path / "r" / "best.gp").is_file()

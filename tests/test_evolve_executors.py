@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 from pathlib import Path
+from typing import Any
 
 import pytest
 from hypothesis import given, settings
@@ -17,7 +18,7 @@ from tests.conftest import examples
 from tests.evolve_support import WALKER2, assert_same_run, write_program
 
 ARGS = ["--population", "14", "--generations", "4", "--seed", "2"]
-OPTIONS = {"population": 14, "generations": 4, "seed": 2}
+OPTIONS: dict[str, Any] = {"population": 14, "generations": 4, "seed": 2}
 
 
 @pytest.fixture(scope="module")

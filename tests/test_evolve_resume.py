@@ -11,6 +11,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -18,7 +19,7 @@ from gpdsl.evolve import rundir as R
 from gpdsl.evolve.engine import evolve, resume
 from tests.evolve_support import ROOT, assert_same_run, snapshot, write_program
 
-OPTIONS = {"population": 12, "generations": 6, "seed": 11}
+OPTIONS: dict[str, Any] = {"population": 12, "generations": 6, "seed": 11}
 
 
 class _Crash(Exception):

@@ -140,21 +140,24 @@ def next_generation(previous: list[Individual], creature: A.Creature, options: O
         dad = previous[tournament(fitness, options.tournament, rng)]
         made: list[tuple[Genotype, str, tuple[str, ...]]] = []
         if rng.random() < options.crossover_rate:
+            pair: tuple[Genotype, Genotype]
             if isinstance(mom.genotype, A.Sequence):
                 assert isinstance(dad.genotype, A.Sequence)
-                bro, sis = cross_sequences(mom.genotype, dad.genotype, rng, limits)
+                pair = cross_sequences(mom.genotype, dad.genotype, rng, limits)
             else:
                 assert isinstance(dad.genotype, A.Controller)
-                bro, sis = cross_controllers(mom.genotype, dad.genotype, rng, limits)
-            for child, parents in ((bro, (mom.name, dad.name)), (sis, (dad.name, mom.name))):
+                pair = cross_controllers(mom.genotype, dad.genotype, rng, limits)
+            crossed: list[tuple[Genotype, tuple[str, ...]]] = [
+                (pair[0], (mom.name, dad.name)), (pair[1], (dad.name, mom.name))]
+            for kid, parents in crossed:
                 if rng.random() < options.mutation_rate:
-                    made.append((mutate(child), "crossover+mutation", parents))
+                    made.append((mutate(kid), "crossover+mutation", parents))
                 else:
-                    made.append((child, "crossover", parents))
+                    made.append((kid, "crossover", parents))
         else:
             made.append((mutate(mom.genotype), "mutation", (mom.name,)))
             made.append((mutate(dad.genotype), "mutation", (dad.name,)))
-        for child, op, parents in made:
+        for kid, op, parents in made:
             if len(out) < n:
-                out.append(_make(names[len(out)], child, op, parents, creature))
+                out.append(_make(names[len(out)], kid, op, parents, creature))
     return out

@@ -211,7 +211,12 @@ class ExecutorEvaluator:
                 done: Callable[[int], None]) -> cf.Future[list[Result]]:
         fut = self.executor.submit(evaluate_texts, self.creature_text, self.name,
                                    [t for t, _ in chunk], self.seconds)
-        fut.add_done_callback(lambda f, n=len(chunk): done(n))
+        n = len(chunk)
+
+        def finished(_: cf.Future[list[Result]]) -> None:
+            done(n)
+
+        fut.add_done_callback(finished)
         return fut
 
     def evaluate(self, items: Sequence[tuple[str, A.Controller | A.Sequence]],

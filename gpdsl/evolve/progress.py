@@ -19,20 +19,7 @@ __all__ = ["Reporter", "NullReporter", "RichReporter"]
 class Reporter(Protocol):
     def start(self, generation: int, generations: int, size: int, hits: int) -> None: ...
     def advance(self, n: int) -> None: ...
-    def finish(self, stats: dict[str, Any], rate: float) -> None:
-        with self._lock:
-            self._best, self._mean = _num(stats["best"]), _num(stats["mean"])
-            if self._task is None:  # pragma: no cover - finish without start
-                return
-            self.progress.update(self._task, rate=f"{rate:,.1f}", best=self._best,
-                                 mean=self._mean)
-            task = next(t for t in self.progress.tasks if t.id == self._task)
-            # The finished bar is printed above the live area, which then only ever
-            # holds the current generation: 50 generations never overflow a terminal.
-            self.progress.console.print(self.progress.make_tasks_table([task]))
-            self.progress.remove_task(self._task)
-            self._task = None
-
+    def finish(self, stats: dict[str, Any], rate: float) -> None: ...
     def message(self, text: str) -> None: ...
     def close(self) -> None: ...
 
@@ -75,8 +62,10 @@ class RichReporter:
             TextColumn("{task.fields[rate]} evals/s"),
             TextColumn("best {task.fields[best]}  mean {task.fields[mean]}"),
             TimeElapsedColumn(),
-            console=self.console, transient=False, redirect_stdout=False,
+            console=self.console, transient=True, redirect_stdout=False,
             redirect_stderr=False,
+            # Not a terminal (a log file, CI): no live bar, only the finished lines.
+            disable=not self.console.is_terminal,
         )
         self.progress.start()
         self._task: Any = None
@@ -106,10 +95,15 @@ class RichReporter:
     def finish(self, stats: dict[str, Any], rate: float) -> None:
         with self._lock:
             self._best, self._mean = _num(stats["best"]), _num(stats["mean"])
+            if self._task is None:  # pragma: no cover - finish without start
+                return
             self.progress.update(self._task, rate=f"{rate:,.1f}", best=self._best,
                                  mean=self._mean)
-            self.progress.stop_task(self._task)
-            # Leave one finished bar per generation on the screen.
+            task = next(t for t in self.progress.tasks if t.id == self._task)
+            # The finished bar is printed above the live area, which then only ever
+            # holds the current generation: 50 generations never overflow a terminal.
+            self.progress.console.print(self.progress.make_tasks_table([task]))
+            self.progress.remove_task(self._task)
             self._task = None
 
     def message(self, text: str) -> None:

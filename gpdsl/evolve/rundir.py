@@ -172,7 +172,9 @@ def read_run(rundir: Path) -> dict[str, Any]:
     _need(data, "creature", str, path)
     _need(data, "source", str, path)
     _need(data, "options", dict, path)
-    _need(data, "seed_controllers", list, path)
+    seeds = _need(data, "seed_controllers", list, path)
+    if not all(isinstance(name, str) for name in seeds):
+        raise RunError("'seed_controllers' must be a list of names", str(path), 0, 0)
     if data.get("genome") not in ("tree", "sequence"):
         raise RunError("'genome' must be \"tree\" or \"sequence\"", str(path), 0, 0)
     return data
