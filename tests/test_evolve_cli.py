@@ -64,6 +64,15 @@ def test_options_are_recorded_with_their_defaults(program: Path, tmp_path: Path)
     assert options["tournament"] == 3 and options["elitism"] == 2
 
 
+def test_default_elitism_fits_a_tiny_population(program: Path, tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    assert _evolve(str(program), "--creature", "walker", "--genome", "sequence",
+                   "--population", "2", "--generations", "2", "--workers", "1",
+                   "--out", str(out), "-q") == 0
+    options = json.loads((out / "run.json").read_text())["options"]
+    assert options["population"] == 2 and options["elitism"] == 1
+
+
 MISTAKES = [
     (["--creature", "nobody"], 1, "no creature 'nobody'"),
     (["--creature", "trot"], 1, "no creature 'trot'"),

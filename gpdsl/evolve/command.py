@@ -207,8 +207,12 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
         missing = [f for f, v in (("FILE", args.file), ("--creature", args.creature),
                                   ("--genome", args.genome)) if v is None]
         parser.error(f"{', '.join(missing)} required (or --resume DIR)")
+    given = _given(args)
+    if "elitism" not in given and "population" in given:
+        # The default elitism (2) must not make a tiny population an error.
+        given["elitism"] = min(Options().elitism, max(0, given["population"] - 1))
     try:
-        options = Options(**_given(args))
+        options = Options(**given)
     except ValueError as err:
         parser.error(_flags(err))
     target = Path(args.out) if args.out is not None else default_out(

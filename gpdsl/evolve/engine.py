@@ -273,7 +273,9 @@ class _Run:
             r = evaluate(c, simple, self.options.seconds)
             if (r.fitness, r.exploded) != (ind.fitness, ind.exploded):  # pragma: no cover
                 simple, note = plain, "not simplified (the simplified form scored differently)"
-        lead = [f"# fitness: {ind.fitness!r} (generation {g}, individual {ind.name})",
+        seconds = self.options.seconds or c.setting("duration")
+        lead = [f"# fitness: {ind.fitness!r} (generation {g}, individual {ind.name}; "
+                f"{seconds!r} s evaluations)",
                 f"# evolved by gpdsl evolve ({self.genome} genome, seed "
                 f"{self.options.seed}); {note}"]
         if ind.exploded:
