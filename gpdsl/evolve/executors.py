@@ -29,6 +29,7 @@ import functools
 import math
 import multiprocessing
 import os
+import socket
 from collections.abc import Callable, Sequence
 from typing import Protocol
 
@@ -287,6 +288,13 @@ def _dask(address: str, creature: A.Creature, seconds: float | None) -> Executor
         raise RunError("the Dask executor needs dask[distributed] (pip install "
                        "'dask[distributed]')", address, 0, 0) from None
     tcp = "tcp://" + address.split("://", 1)[1]
+    host, _, port = address.split("://", 1)[1].rpartition(":")
+    try:
+        # A refused connection fails here at once; Dask would retry until timeout.
+        socket.create_connection((host.strip("[]"), int(port)), timeout=10).close()
+    except OSError as err:
+        raise RunError(f"cannot connect to the Dask scheduler at {tcp}: "
+                       f"{err.strerror or err}", address, 0, 0) from None
     try:
         client = Client(tcp, timeout="10s", set_as_default=False)
     except (OSError, TimeoutError) as err:
