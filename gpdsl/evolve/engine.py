@@ -37,6 +37,8 @@ import concurrent.futures as cf
 import hashlib
 import math
 import os
+import shutil
+import tempfile
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -114,7 +116,9 @@ def prepare(file: str | os.PathLike[str] | A.Module, creature: str, genome: str,
     first = module.decls[0].pos if module.decls else None
     body = module.find(creature)
     if not isinstance(body, A.Creature):
-        what = "" if body is None else f" ('{creature}' is a controller, not a creature)"
+        what = "" if body is None else (
+            f" ('{creature}' is a {'sequence' if isinstance(body, A.Sequence) else 'controller'}"
+            ", not a creature)")
         raise error(f"no creature '{creature}' in this file{what}; creatures here: "
                     f"{_names(module.creatures)}", body.pos if body is not None else first)
     want = A.Controller if genome == "tree" else A.Sequence
@@ -165,10 +169,9 @@ def _create(out: Path, setup: _Setup, options: Options) -> None:
     from gpdsl import __version__
 
     out.parent.mkdir(parents=True, exist_ok=True)
-    import tempfile
-
     tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=R.TMP_PREFIX + out.name + "-"))
     try:
+        os.chmod(tmp, R.DIR_MODE)
         run = {"format": R.FORMAT, "gpdsl": __version__, "source": setup.source_name,
                "creature": setup.creature.name, "genome": setup.genome,
                "options": options.to_json(),
@@ -179,8 +182,6 @@ def _create(out: Path, setup: _Setup, options: Options) -> None:
         (tmp / "lineage").mkdir()
         os.rename(tmp, out)  # replaces an empty directory, fails on anything else
     except BaseException:
-        import shutil
-
         shutil.rmtree(tmp, ignore_errors=True)
         raise
 

@@ -35,7 +35,7 @@ from gpdsl.errors import DslError
 from gpdsl.syntax import ast as A
 
 __all__ = [
-    "FORMAT", "CHECKPOINT_FORMAT", "TMP_PREFIX", "RunError", "Member",
+    "FORMAT", "CHECKPOINT_FORMAT", "TMP_PREFIX", "FILE_MODE", "DIR_MODE", "RunError", "Member",
     "individual_name", "population_path", "lineage_path", "write_text", "atomic_file",
     "read_json", "read_lines", "write_lines", "read_run", "read_checkpoint", "is_run",
     "population_block", "parse_fitness", "load_generation", "best_of", "clean_stale",
@@ -83,6 +83,18 @@ def lineage_path(rundir: Path, generation: int) -> Path:
 
 # --- writing ----------------------------------------------------------------------
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+#: Permissions new files and folders get (mkstemp and mkdtemp would make them
+#: private to their owner; a run directory is meant to be shared).
+FILE_MODE = 0o666 & ~_umask()
+DIR_MODE = 0o777 & ~_umask()
+
+
 @contextmanager
 def atomic_file(path: Path) -> Iterator[IO[str]]:
     """A text stream that becomes ``path`` only when the block ends without error:
@@ -90,6 +102,7 @@ def atomic_file(path: Path) -> Iterator[IO[str]]:
     ``path``. Streaming keeps a 1,000-individual population out of RAM."""
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=TMP_PREFIX, suffix=".tmp")
     try:
+        os.chmod(fd, FILE_MODE)
         with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as stream:
             yield stream
             stream.flush()
