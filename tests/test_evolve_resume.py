@@ -161,5 +161,23 @@ def test_sigkill_mid_generation_then_resume_is_identical(tmp_path: Path) -> None
     proc = _start(["--resume", str(out)])
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err.decode()
-    assert killed_again or second >= 7, note
+    assert killed_again, note
     assert_same_run(out, expected)
+
+
+def test_a_bad_checkpoint_is_an_error_that_changes_nothing(reference: tuple[Path, Path],
+                                                           tmp_path: Path) -> None:
+    program, _ = reference
+    out = tmp_path / "run"
+    with pytest.raises(_Crash):
+        evolve(str(program), "walker", "tree", out=out, workers=1,
+               on_generation=_crash_after(1), **OPTIONS)
+    (out / f"{R.TMP_PREFIX}left.tmp").write_text("debris")
+    checkpoint = json.loads((out / "checkpoint.json").read_text())
+    for broken in ({**checkpoint, "rng": {"bit_generator": "MT19937", "state": {}}},
+                   {**checkpoint, "names": checkpoint["names"][::-1]}):
+        (out / "checkpoint.json").write_text(json.dumps(broken))
+        before = snapshot(out)
+        with pytest.raises(R.RunError):
+            resume(out, workers=1, generations=9)
+        assert snapshot(out) == before

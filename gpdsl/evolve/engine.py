@@ -428,9 +428,10 @@ def resume(rundir: str | os.PathLike[str], *, generations: int | None = None,
     root = Path(rundir)
     run = R.read_run(root)
     try:
-        opts = Options.from_json(run["options"])
+        started = Options.from_json(run["options"])
     except (TypeError, ValueError) as err:
         raise R.RunError(f"bad options: {err}", str(root / "run.json"), 0, 0) from None
+    opts = started
     checkpoint = R.read_checkpoint(root)
     done = checkpoint["generation"] if checkpoint is not None else -1
     if generations is not None and generations != opts.generations:
@@ -440,11 +441,29 @@ def resume(rundir: str | os.PathLike[str], *, generations: int | None = None,
         opts = opts.replace(generations=generations)
     setup = prepare(root / "source.gp", run["creature"], run["genome"],
                     run["seed_controllers"])
+    # Everything the checkpoint needs is read and checked before anything is changed.
+    rng = np.random.default_rng(opts.seed)
+    window: list[tuple[int, dict[bytes, Result]]] = []
+    pop: list[Individual] | None = None
+    if checkpoint is not None:
+        try:
+            rng.bit_generator.state = checkpoint["rng"]
+        except (TypeError, ValueError, KeyError) as err:
+            raise R.RunError(f"bad generator state: {err}",
+                             str(root / "checkpoint.json"), 0, 0) from None
+        for g in range(max(0, done - CACHE_GENERATIONS + 1), done + 1):
+            pop = _load_population(root, g, setup.creature)
+            window.append((g, {_digest(m.text): (m.fitness, m.exploded) for m in pop}))
+        assert pop is not None
+        if [m.name for m in pop] != checkpoint["names"]:
+            raise R.RunError(f"population/gen-{done:04d}.gp does not hold the "
+                             "individuals the checkpoint names",
+                             str(root / "checkpoint.json"), 0, 0)
     evaluator = open_evaluator(setup.creature, opts.seconds, executor=executor,
                                workers=workers)
     reporter: Reporter = NullReporter()
     try:
-        if opts.generations != Options.from_json(run["options"]).generations:
+        if opts.generations != started.generations:
             run["options"] = opts.to_json()
             R.write_text(root / "run.json", R.dumps(run) + "\n")
         R.clean_stale(root, done)
@@ -455,25 +474,12 @@ def resume(rundir: str | os.PathLike[str], *, generations: int | None = None,
         reporter = _reporter(progress)
         state = _Run(root, setup.creature, setup.genome, opts, evaluator, reporter,
                      on_generation)
-        pop = None
+        state.rng = rng
+        for g, entries in window:
+            state.window.append(entries)
+            state.window_gens.append(g)
         if checkpoint is not None:
-            try:
-                state.rng.bit_generator.state = checkpoint["rng"]
-            except (TypeError, ValueError, KeyError) as err:
-                raise R.RunError(f"bad generator state: {err}",
-                                 str(root / "checkpoint.json"), 0, 0) from None
             state.best = dict(checkpoint["best"])
-            for g in range(max(0, done - CACHE_GENERATIONS + 1), done + 1):
-                members = _load_population(root, g, setup.creature)
-                state.window.append({_digest(m.text): (m.fitness, m.exploded)
-                                     for m in members})
-                state.window_gens.append(g)
-                pop = members
-            assert pop is not None
-            if [m.name for m in pop] != checkpoint["names"]:
-                raise R.RunError(f"population/gen-{done:04d}.gp does not hold the "
-                                 "individuals the checkpoint names",
-                                 str(root / "checkpoint.json"), 0, 0)
         if done + 1 >= opts.generations:
             assert state.best is not None
             return RunResult(root, done + 1, state.best["name"], state.best["generation"],
