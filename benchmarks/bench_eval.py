@@ -5,7 +5,7 @@
 On the same random trees (ramped half-and-half, depths 2 to 6, the full
 operator set, over a body with 3 Num sensors and 2 Bool sensors) it times:
 
-* ``interpreter``: :func:`gpdsl.compile.interpret.interpret`, the oracle;
+* ``interpreter``: :func:`gpdsl.compiler.interpret.interpret`, the oracle;
 * ``gpdsl``: the public compiled callable, ``ctl(values)`` (sensor
   sanitising, the tree, the actuator state: everything the simulator pays);
 * ``deap``: DEAP's ``gp.compile`` lambda over a ``PrimitiveSetTyped`` with the
@@ -40,9 +40,9 @@ import numpy as np
 
 import gpdsl
 from gpdsl import semantics as S
-from gpdsl.compile import codegen
-from gpdsl.compile.codegen import compile as compile_controller
-from gpdsl.compile.interpret import interpret, sensor_key
+from gpdsl.compiler import codegen
+from gpdsl.compiler.codegen import compile as compile_controller
+from gpdsl.compiler.interpret import interpret, sensor_key
 from gpdsl.syntax import ast as A
 
 CREATURE = """

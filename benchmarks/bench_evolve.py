@@ -38,7 +38,7 @@ import tracemalloc
 from pathlib import Path
 from typing import Any
 
-from gpdsl.evolve.engine import evolve
+from gpdsl.evolution.engine import evolve
 
 ROOT = Path(__file__).resolve().parent.parent
 WALKER = ROOT / "creatures" / "walker.gp"

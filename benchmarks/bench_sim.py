@@ -35,7 +35,7 @@ import time
 from typing import Any
 
 from gpdsl import check, load
-from gpdsl.compile.codegen import compile as compile_controller
+from gpdsl.compiler.codegen import compile as compile_controller
 from gpdsl.syntax import ast as A
 from gpdsl.world.actuators import poll_pending
 from gpdsl.world.build import World, build

@@ -32,10 +32,10 @@ __all__ = [
 # The later stages pull in numpy and pymunk; import them only when used, so
 # `gpdsl check` and `gpdsl fmt` start fast.
 _LAZY = {
-    "compile": ("gpdsl.compile.codegen", "compile"),
-    "simplify": ("gpdsl.compile.simplify", "simplify"),
+    "compile": ("gpdsl.compiler.codegen", "compile"),
+    "simplify": ("gpdsl.compiler.simplify", "simplify"),
     "evaluate": ("gpdsl.world.simulate", "evaluate"),
-    "evolve": ("gpdsl.evolve.engine", "evolve"),
+    "evolve": ("gpdsl.evolution.engine", "evolve"),
     "strategies": ("gpdsl.strategies", None),
 }
 

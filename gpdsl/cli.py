@@ -29,7 +29,7 @@ __all__ = ["main"]
 #: Modules that add subcommands; each has ``register(subparsers)``.
 _COMMAND_MODULES = (
     "gpdsl.world.command",
-    "gpdsl.evolve.command",
+    "gpdsl.evolution.command",
     "gpdsl.show.command",
 )
 

@@ -1,4 +1,4 @@
-"""Helpers shared by the tests of gpdsl.evolve (not a test module)."""
+"""Helpers shared by the tests of gpdsl.evolution (not a test module)."""
 
 from __future__ import annotations
 

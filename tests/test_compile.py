@@ -17,10 +17,10 @@ from hypothesis import strategies as st
 import gpdsl
 import gpdsl.strategies as gs
 from gpdsl import semantics as S
-from gpdsl.compile import codegen
-from gpdsl.compile.analysis import MAX_EXPR_DEPTH
-from gpdsl.compile.codegen import MAX_BLOCK_DEPTH, compile_trees
-from gpdsl.compile.interpret import interpret, sensor_key
+from gpdsl.compiler import codegen
+from gpdsl.compiler.analysis import MAX_EXPR_DEPTH
+from gpdsl.compiler.codegen import MAX_BLOCK_DEPTH, compile_trees
+from gpdsl.compiler.interpret import interpret, sensor_key
 from gpdsl.errors import DslError, DslTypeError
 from gpdsl.syntax import ast as A
 from gpdsl.syntax.ast import Type
@@ -286,11 +286,11 @@ def test_sequences_are_not_compiled() -> None:
         gpdsl.compile(seq, creature)  # type: ignore[arg-type]
 
 
-def test_gpdsl_compile_is_the_compiler_either_way() -> None:
-    import gpdsl.compile as package
+def test_gpdsl_compile_is_the_compiler_whatever_was_imported() -> None:
+    import gpdsl.compiler.interpret  # noqa: F401  importing submodules rebinds nothing
 
     controller = gpdsl.parse(CREATURE + "controller c for probe { s = 2 k = false }").decls[1]
-    assert package(controller, creature)([]) == (2, 1)
+    assert gpdsl.compile is gpdsl.compiler.codegen.compile
     assert gpdsl.compile(controller, creature)([]) == (2, 1)
 
 

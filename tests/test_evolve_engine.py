@@ -15,12 +15,12 @@ from hypothesis import strategies as st
 
 import gpdsl
 import gpdsl.strategies as gs
-from gpdsl.evolve import rundir as R
-from gpdsl.evolve.breed import (
+from gpdsl.evolution import rundir as R
+from gpdsl.evolution.breed import (
     KEY_NAME, Individual, canonical, elite_order, next_generation, normalise, tournament,
 )
-from gpdsl.evolve.engine import CACHE_GENERATIONS, evolve
-from gpdsl.evolve.options import Options
+from gpdsl.evolution.engine import CACHE_GENERATIONS, evolve
+from gpdsl.evolution.options import Options
 from gpdsl.genome.limits import controller_fits
 from gpdsl.syntax import ast as A
 from gpdsl.types import check_controller
@@ -320,9 +320,10 @@ def test_options_reject_nonsense() -> None:
 
 
 def test_gpdsl_evolve_is_the_engine(tmp_path: Path) -> None:
-    import gpdsl.evolve.command  # noqa: F401  binds the package to gpdsl.evolve
+    import gpdsl.evolution.command  # noqa: F401  importing submodules rebinds nothing
 
     program = write_program(tmp_path)
-    result = gpdsl.evolve(program, "walker", "tree", out=tmp_path / "r",  # type: ignore[operator]
+    assert gpdsl.evolve is gpdsl.evolution.engine.evolve
+    result = gpdsl.evolve(program, "walker", "tree", out=tmp_path / "r",
                           workers=1, population=4, generations=2)
     assert result.generations == 2 and (tmp_path / "r" / "best.gp").is_file()

@@ -12,8 +12,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gpdsl.cli import main
-from gpdsl.evolve import executors as X
-from gpdsl.evolve.engine import evolve
+from gpdsl.evolution import executors as X
+from gpdsl.evolution.engine import evolve
 from tests.conftest import examples
 from tests.evolve_support import WALKER2, assert_same_run, write_program
 

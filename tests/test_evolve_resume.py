@@ -15,8 +15,8 @@ from typing import Any
 
 import pytest
 
-from gpdsl.evolve import rundir as R
-from gpdsl.evolve.engine import evolve, resume
+from gpdsl.evolution import rundir as R
+from gpdsl.evolution.engine import evolve, resume
 from tests.evolve_support import ROOT, assert_same_run, snapshot, write_program
 
 OPTIONS: dict[str, Any] = {"population": 12, "generations": 6, "seed": 11}

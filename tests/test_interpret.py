@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 import gpdsl
 import gpdsl.strategies as gs
-from gpdsl.compile.interpret import interpret, sensor_key
+from gpdsl.compiler.interpret import interpret, sensor_key
 from gpdsl.syntax import ast as A
 from gpdsl.syntax.ast import Type
 from tests.compile_support import CA, CREATURE, EA, EB, J, STATES, CountingState, chain, \

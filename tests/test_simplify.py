@@ -12,8 +12,8 @@ from hypothesis import strategies as st
 import gpdsl
 import gpdsl.strategies as gs
 from gpdsl import semantics as S
-from gpdsl.compile.interpret import interpret
-from gpdsl.compile.simplify import simplify
+from gpdsl.compiler.interpret import interpret
+from gpdsl.compiler.simplify import simplify
 from gpdsl.syntax import ast as A
 from gpdsl.syntax.ast import Type
 from gpdsl.syntax.printer import format_expr

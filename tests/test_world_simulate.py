@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 import gpdsl
 from gpdsl import strategies
-from gpdsl.compile.codegen import compile as compile_controller
+from gpdsl.compiler.codegen import compile as compile_controller
 from gpdsl.errors import DslTypeError
 from gpdsl.syntax import ast as A
 from gpdsl.world.build import build

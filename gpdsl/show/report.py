@@ -146,7 +146,7 @@ def diff_html(old: A.Controller | A.Sequence, new: A.Controller | A.Sequence) ->
 def _simplified(decl: A.Controller | A.Sequence) -> A.Controller | A.Sequence:
     if isinstance(decl, A.Sequence):
         return decl
-    from gpdsl.compile.simplify import simplify
+    from gpdsl.compiler.simplify import simplify
 
     return dataclasses.replace(decl, assigns=tuple(
         dataclasses.replace(a, expr=simplify(a.expr)) for a in decl.assigns))
@@ -246,7 +246,7 @@ def _previous(rundir: str, gens: list[dict[str, Any]],
 def build_report(rundir: str, seconds: float | None = None) -> str:
     """The report page of the run in ``rundir`` (a DslError if it is no run or no
     generation has finished yet)."""
-    from gpdsl.evolve.rundir import read_run
+    from gpdsl.evolution.rundir import read_run
     from gpdsl.show.runspec import (RunSpec, ShowError, read_generations, resolve_spec,
                                     run_seconds)
     from gpdsl.world.simulate import evaluate

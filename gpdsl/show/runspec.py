@@ -8,7 +8,7 @@ A spec (the lead's run-directory layout) is one of
 
 A path is a run directory when it is a directory with a ``run.json``; anything
 else is left to the caller (a FILE or FILE:NAME spec). Reading goes through
-:mod:`gpdsl.evolve.rundir` (strict JSON, gpdsl source parsed with
+:mod:`gpdsl.evolution.rundir` (strict JSON, gpdsl source parsed with
 :func:`gpdsl.parse`, nothing eval'ed), so every reader of a run agrees on its
 format; this module only adds the spec syntax and the per-generation summary.
 """
@@ -105,7 +105,7 @@ def split_spec(spec: str) -> RunSpec | None:
 def resolve_spec(rs: RunSpec) -> tuple[A.Module, A.Creature, A.Controller | A.Sequence, float]:
     """(module, creature, controller, recorded fitness) for a run spec; the module
     holds both the creature and the controller, already type-checked."""
-    from gpdsl.evolve.rundir import best_of, load_generation, read_run
+    from gpdsl.evolution.rundir import best_of, load_generation, read_run
 
     run = read_run(Path(rs.rundir))
     if rs.generation is None and rs.name is None:
@@ -131,7 +131,7 @@ def resolve_spec(rs: RunSpec) -> tuple[A.Module, A.Creature, A.Controller | A.Se
 
 def run_seconds(rundir: str) -> float | None:
     """The evaluation time the run used (None: the creature's own duration)."""
-    from gpdsl.evolve.rundir import read_run
+    from gpdsl.evolution.rundir import read_run
 
     value = read_run(Path(rundir)).get("options", {}).get("seconds")
     return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) \

@@ -172,7 +172,7 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
     else:
         tree: CompiledLike
         if compiled is None:
-            from gpdsl.compile.codegen import compile as compile_controller
+            from gpdsl.compiler.codegen import compile as compile_controller
 
             # evaluate() has checked it already; the GA's trees are typed by construction.
             tree = compile_controller(controller, creature, check=False)

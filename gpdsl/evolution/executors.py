@@ -33,7 +33,7 @@ import socket
 from collections.abc import Callable, Sequence
 from typing import Protocol
 
-from gpdsl.evolve.rundir import RunError
+from gpdsl.evolution.rundir import RunError
 from gpdsl.syntax import ast as A
 
 __all__ = [
@@ -115,7 +115,7 @@ def forget_compiled() -> None:
     genotype twice (its own cache answers repeats), so the compiler's cache
     would only hold up to 2,048 dead controllers (some 11 KiB each): emptied
     after each generation, memory stays flat from the first generation on."""
-    from gpdsl.compile.codegen import clear_cache
+    from gpdsl.compiler.codegen import clear_cache
 
     clear_cache()
 

@@ -36,7 +36,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from gpdsl import semantics as S
-from gpdsl.compile.interpret import SensorKey, sensor_key
+from gpdsl.compiler.interpret import SensorKey, sensor_key
 from gpdsl.syntax import ast as A
 
 __all__ = ["Info", "analyse", "guarded", "template", "usable", "wrap", "literal",

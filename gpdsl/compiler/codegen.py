@@ -3,14 +3,14 @@
 Controllers run hundreds of times per simulated second for every individual
 of every generation, so this is the hot path. The generated function is the
 Python a careful person would write by hand: each subtree one expression where
-it can be (see :mod:`gpdsl.compile.analysis` for where overflow tests go and
+it can be (see :mod:`gpdsl.compiler.analysis` for where overflow tests go and
 why skipping the others is exact), sensors read once, and ``if`` compiled to
 Python's conditional expression or ``if`` statement, so only the taken branch
 is evaluated.
 
 Why not one big expression, as DEAP's ``gp.compile`` does? Python's parser
 refuses expressions nested ~200 deep, and trees here can be 10,000 deep. An
-expression deeper than :data:`~gpdsl.compile.analysis.MAX_EXPR_DEPTH` is cut
+expression deeper than :data:`~gpdsl.compiler.analysis.MAX_EXPR_DEPTH` is cut
 into statements with temporaries (allocated in Sethi-Ullman order, so a
 controller needs few); ``if`` statements nested deeper than
 :data:`MAX_BLOCK_DEPTH` move their branches into helper functions. So any depth
@@ -38,8 +38,8 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from gpdsl import semantics as S
-from gpdsl.compile.analysis import Info, analyse, guarded, template, usable, wrap
-from gpdsl.compile.interpret import SensorKey, sensor_key
+from gpdsl.compiler.analysis import Info, analyse, guarded, template, usable, wrap
+from gpdsl.compiler.interpret import SensorKey, sensor_key
 from gpdsl.syntax import ast as A
 
 __all__ = ["compile", "compile_trees", "generate", "CompiledController", "clear_cache",

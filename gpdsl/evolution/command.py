@@ -7,7 +7,7 @@
 
 Mistakes in the program or the seed controllers are located
 :class:`~gpdsl.errors.DslError` (exit 1); an unusable ``--out``, ``--resume``
-or executor is a :class:`~gpdsl.evolve.rundir.RunError` (exit 1); option values
+or executor is a :class:`~gpdsl.evolution.rundir.RunError` (exit 1); option values
 that make no sense are usage errors (exit 2). All of them are found before the
 run directory is created. numpy, pymunk and rich load only when the command runs.
 """
@@ -22,7 +22,7 @@ from typing import Any
 
 __all__ = ["register", "OPTION_FLAGS"]
 
-#: Options of the run (fields of gpdsl.evolve.options.Options) and their flags.
+#: Options of the run (fields of gpdsl.evolution.options.Options) and their flags.
 OPTION_FLAGS: dict[str, str] = {
     "population": "--population", "generations": "--generations", "seed": "--seed",
     "crossover_rate": "--crossover-rate", "mutation_rate": "--mutation-rate",
@@ -66,7 +66,7 @@ def _seconds(text: str) -> float:
 
 
 def _executor(text: str) -> str:
-    from gpdsl.evolve.executors import parse_executor
+    from gpdsl.evolution.executors import parse_executor
 
     try:
         return parse_executor(text)
@@ -75,7 +75,7 @@ def _executor(text: str) -> str:
 
 
 def register(subparsers: Any) -> None:
-    from gpdsl.evolve.options import Options
+    from gpdsl.evolution.options import Options
 
     d = Options()
     p = subparsers.add_parser(
@@ -142,7 +142,7 @@ def register(subparsers: Any) -> None:
 
 def _flags(err: ValueError) -> str:
     """An option error with the options spelled as command-line flags."""
-    from gpdsl.evolve.options import OptionError
+    from gpdsl.evolution.options import OptionError
 
     if isinstance(err, OptionError):
         return err.spelled(lambda key: OPTION_FLAGS[key])
@@ -155,7 +155,7 @@ def _given(args: argparse.Namespace) -> dict[str, Any]:
 
 def _check_resume(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
     """Whatever is given with --resume must agree with the run."""
-    from gpdsl.evolve import rundir as R
+    from gpdsl.evolution import rundir as R
 
     root = Path(args.resume)
     run = R.read_run(root)
@@ -188,8 +188,8 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
     parser: argparse.ArgumentParser = args._parser
     if args.workers is not None and args.executor not in (None, "process"):
         parser.error("--workers sizes the process pool; a Dask cluster has its own workers")
-    from gpdsl.evolve.engine import default_out, evolve, resume
-    from gpdsl.evolve.options import Options
+    from gpdsl.evolution.engine import default_out, evolve, resume
+    from gpdsl.evolution.options import Options
 
     progress = not args.quiet
     if args.resume is not None:

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gpdsl.evolve.options import Options
+from gpdsl.evolution.options import Options
 from gpdsl.genome.generate import ramped_half_and_half, random_sequence
 from gpdsl.genome.sequence import cross_sequences, mutate_sequence
 from gpdsl.genome.tree import cross_controllers, mutate_controller

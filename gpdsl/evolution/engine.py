@@ -1,11 +1,11 @@
 """The evolution engine: a generational GA over typed genotypes (seed chapter 6).
 
 :func:`evolve` starts a run, :func:`resume` continues one; both write the run
-directory described in :mod:`gpdsl.evolve.rundir` as they go.
+directory described in :mod:`gpdsl.evolution.rundir` as they go.
 
 **Determinism.** One ``numpy.random.Generator`` (PCG64, seeded with ``seed``)
 makes every genetic decision, in the parent process, in the fixed order of
-:mod:`gpdsl.evolve.breed`; evaluation is a pure function of (creature,
+:mod:`gpdsl.evolution.breed`; evaluation is a pure function of (creature,
 genotype, seconds) and its results are taken in submission order. So the same
 file, options and seed give the same run whatever the executor and the number
 of workers, and the run directory is byte-identical except ``timing.jsonl``.
@@ -48,13 +48,13 @@ from typing import Any
 import numpy as np
 
 from gpdsl.errors import DslError
-from gpdsl.evolve import rundir as R
-from gpdsl.evolve.breed import (
+from gpdsl.evolution import rundir as R
+from gpdsl.evolution.breed import (
     Individual, genotype_size, initial_population, next_generation, normalise,
 )
-from gpdsl.evolve.executors import Evaluator, Result, open_evaluator
-from gpdsl.evolve.options import GENOMES, Options
-from gpdsl.evolve.progress import NullReporter, Reporter, RichReporter
+from gpdsl.evolution.executors import Evaluator, Result, open_evaluator
+from gpdsl.evolution.options import GENOMES, Options
+from gpdsl.evolution.progress import NullReporter, Reporter, RichReporter
 from gpdsl.syntax import ast as A
 from gpdsl.syntax.printer import format
 
@@ -256,7 +256,7 @@ class _Run:
 
     # -- writing ------------------------------------------------------------------
     def _write_best(self, ind: Individual, g: int) -> None:
-        from gpdsl.compile.simplify import simplify
+        from gpdsl.compiler.simplify import simplify
         from gpdsl.world.simulate import evaluate
 
         c = self.creature
@@ -369,7 +369,7 @@ def evolve(file: str | os.PathLike[str] | A.Module, creature: str, genome: str =
     of the program ``file`` and write the run to ``out`` (default
     :func:`default_out`).
 
-    GA options are :class:`~gpdsl.evolve.options.Options` fields, given as
+    GA options are :class:`~gpdsl.evolution.options.Options` fields, given as
     ``options=`` or as keywords (``population=50, seed=3``). ``executor`` is
     ``"process"`` (default), ``"dask://HOST:PORT"`` or any
     :class:`concurrent.futures.Executor`; ``workers`` sizes the process pool (1:
@@ -377,7 +377,7 @@ def evolve(file: str | os.PathLike[str] | A.Module, creature: str, genome: str =
     stderr; ``on_generation(stats)`` is called after each generation's checkpoint.
 
     Raises :class:`~gpdsl.errors.DslError` (located) for mistakes in the program or
-    the seed controllers, :class:`~gpdsl.evolve.rundir.RunError` for an unusable
+    the seed controllers, :class:`~gpdsl.evolution.rundir.RunError` for an unusable
     ``out`` or executor and ``ValueError`` for invalid options, all before anything
     is written.
     """
@@ -404,7 +404,7 @@ def evolve(file: str | os.PathLike[str] | A.Module, creature: str, genome: str =
 
 
 def _load_population(rundir: Path, g: int, creature: A.Creature) -> list[Individual]:
-    from gpdsl.evolve.breed import canonical
+    from gpdsl.evolution.breed import canonical
 
     _, members = R.load_generation(rundir, g)
     pop = []
