@@ -256,7 +256,7 @@ def _build(trees: tuple[A.Expr, ...], raw: bool) -> _Code:
     sensors, text = generate(trees, raw=raw)
     namespace = dict(_GLOBALS)
     namespace["_TAB"] = _table(tuple(3 if t.type is A.Type.NUM else 2 for t in trees))
-    exec(builtins.compile(text, "<gpdsl controller>", "exec"), namespace)  # noqa: S102
+    exec(builtins.compile(text, "<gpdsl controller>", "exec"), namespace)  # noqa: S102  # gen-ok: AST-built code only
     entry = _Code(sensors, namespace["_run"].__code__, namespace, text)
     with _CACHE_LOCK:
         _CACHE[key] = entry

@@ -40,7 +40,7 @@ def json_for_html(data: Any) -> str:
     """JSON text that is safe inside ``<script type="application/json">``.
 
     ``<``, ``>`` and ``&`` only ever occur inside JSON strings, where their
-    ``\\uXXXX`` escapes mean the same thing to ``JSON.parse``; without them a
+    ``\\u003c``-style escapes mean the same thing to ``JSON.parse``; without them a
     ``</script>`` or ``<!--`` in the data would end or break the element.
     """
     text = json.dumps(data, allow_nan=False, separators=(",", ":"), ensure_ascii=False)

@@ -106,8 +106,8 @@ class Expr:
     pos: Pos | None
 
     @property
-    def type(self) -> Type:  # pragma: no cover - overridden
-        raise NotImplementedError
+    def type(self) -> Type:  # pragma: no cover - every concrete node defines it
+        raise TypeError(f"{type(self).__name__} is an abstract expression node")
 
     @property
     def children(self) -> tuple[Expr, ...]:
@@ -119,7 +119,8 @@ class Expr:
 
     def _label(self) -> tuple[Any, ...]:
         """Everything but the children that equality looks at."""
-        raise NotImplementedError  # pragma: no cover - overridden
+        # pragma: no cover - every concrete node defines it
+        raise TypeError(f"{type(self).__name__} is an abstract expression node")
 
     # Structural equality and hashing, iterative so deep trees work.
     def __eq__(self, other: object) -> bool:

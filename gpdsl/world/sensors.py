@@ -148,7 +148,7 @@ def reader(world: World, keys: Sequence[SensorKey]) -> Callable[[], tuple[float 
     env: dict[str, Any] = {"_rem": math.remainder, "_DEG": _DEG, "_c": world.contacts}
     source = _source(world, keys, env)
     namespace: dict[str, Any] = {"__builtins__": {}, **env}
-    exec(compile(source, "<gpdsl sensor reader>", "exec"), namespace)  # noqa: S102
+    exec(compile(source, "<gpdsl sensor reader>", "exec"), namespace)  # noqa: S102  # gen-ok: generated names only
     fn: Callable[[], tuple[float | bool, ...]] = namespace["_read"]
     return fn
 
