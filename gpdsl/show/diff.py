@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import difflib
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -20,7 +21,8 @@ from gpdsl.show.treediff import Action, diff_trees
 from gpdsl.syntax import ast as A
 from gpdsl.syntax.printer import flat_spans
 
-__all__ = ["ControllerDiff", "diff_controllers", "render", "render_stat"]
+__all__ = ["ControllerDiff", "diff_controllers", "render", "render_stat", "paint",
+           "tree_marks", "sequence_marks"]
 
 
 @dataclass
@@ -134,8 +136,11 @@ _MARK = {"del": ("[-", "-]"), "ins": ("{+", "+}"), "move": ("[~", "~]")}
 _RESET = "\x1b[0m"
 
 
-def _paint(text: str, marks: list[tuple[int, int, str]], color: bool) -> str:
-    """Apply (start, end, style) marks; later (inner) marks win over earlier ones."""
+def paint(text: str, marks: list[tuple[int, int, str]],
+          wrap: Callable[[str, str | None], str]) -> str:
+    """``text`` cut into runs of one style, each passed through ``wrap(chunk,
+    style)``. Marks are (start, end, style); where they overlap the innermost
+    (shortest) wins, so an update inside a moved subtree shows as an update."""
     style: list[str | None] = [None] * len(text)
     for start, end, s in sorted(marks, key=lambda m: -(m[1] - m[0])):
         for k in range(start, end):
@@ -147,20 +152,26 @@ def _paint(text: str, marks: list[tuple[int, int, str]], color: bool) -> str:
         j = k
         while j < len(text) and style[j] == s:
             j += 1
-        chunk = text[k:j]
-        if s is None:
-            out.append(chunk)
-        elif color:
-            out.append(f"{_STYLE[s]}{chunk}{_RESET}")
-        else:
-            open_, close = _MARK[s]
-            out.append(f"{open_}{chunk}{close}")
+        out.append(wrap(text[k:j], s))
         k = j
     return "".join(out)
 
 
-def _tree_marks(tree: A.Expr, actions: list[Action], side: str
-                ) -> tuple[str, list[tuple[int, int, str]]]:
+def _terminal(color: bool) -> Callable[[str, str | None], str]:
+    def wrap(chunk: str, s: str | None) -> str:
+        if s is None:
+            return chunk
+        if color:
+            return f"{_STYLE[s]}{chunk}{_RESET}"
+        open_, close = _MARK[s]
+        return f"{open_}{chunk}{close}"
+
+    return wrap
+
+
+def tree_marks(tree: A.Expr, actions: list[Action], side: str
+               ) -> tuple[str, list[tuple[int, int, str]]]:
+    """The flat text of one side of a tree diff and the spans to highlight."""
     text, spans, labels = flat_spans(tree)
     marks: list[tuple[int, int, str]] = []
     changed = "del" if side == "old" else "ins"
@@ -205,25 +216,27 @@ def render(d: ControllerDiff, *, color: bool = False, verbose: bool = True) -> s
         counts = ", ".join(f"{n} {k}" for k, n in sorted(c.counts().items()))
         lines.append(f"{bold[0]}{c.name}{bold[1]}: {counts}")
         if d.kind == "tree":
-            old_text, old_marks = _tree_marks(c.old, c.actions, "old")
-            new_text, new_marks = _tree_marks(c.new, c.actions, "new")
+            old_text, old_marks = tree_marks(c.old, c.actions, "old")
+            new_text, new_marks = tree_marks(c.new, c.actions, "new")
         else:
-            old_text, old_marks, new_text, new_marks = _sequence_marks(d.table, c)
-        lines.append("  - " + _paint(old_text, old_marks, color))
-        lines.append("  + " + _paint(new_text, new_marks, color))
+            assert d.table is not None
+            old_text, old_marks, new_text, new_marks = sequence_marks(d.table, c.old, c.new)
+        wrap = _terminal(color)
+        lines.append("  - " + paint(old_text, old_marks, wrap))
+        lines.append("  + " + paint(new_text, new_marks, wrap))
         if verbose:
             lines.extend("      " + _describe(a) for a in c.actions)
     return "\n".join(lines) + "\n"
 
 
-def _sequence_marks(table: A.OpTable | None, c: ComponentDiff):
-    assert table is not None
-    words_old = [table.name(x) for x in c.old]
-    words_new = [table.name(x) for x in c.new]
+def sequence_marks(table: A.OpTable, old: tuple[int, ...], new: tuple[int, ...]):
+    """Both sides of a sequence diff as command names, with the op-codes that the
+    alignment did not keep marked."""
 
-    def layout(words: list[str], touched: set[int], style: str):
+    def layout(codes: tuple[int, ...], touched: set[int], style: str):
         text, marks, pos = [], [], 0
-        for k, w in enumerate(words):
+        for k, code in enumerate(codes):
+            w = table.name(code)
             if k:
                 text.append(" ")
                 pos += 1
@@ -233,15 +246,15 @@ def _sequence_marks(table: A.OpTable | None, c: ComponentDiff):
             pos += len(w)
         return "".join(text) or "(empty)", marks
 
-    sm = difflib.SequenceMatcher(a=list(c.old), b=list(c.new), autojunk=False)
+    sm = difflib.SequenceMatcher(a=list(old), b=list(new), autojunk=False)
     t_old: set[int] = set()
     t_new: set[int] = set()
     for tag, i1, i2, j1, j2 in sm.get_opcodes():
         if tag != "equal":
             t_old.update(range(i1, i2))
             t_new.update(range(j1, j2))
-    old_text, old_marks = layout(words_old, t_old, "del")
-    new_text, new_marks = layout(words_new, t_new, "ins")
+    old_text, old_marks = layout(old, t_old, "del")
+    new_text, new_marks = layout(new, t_new, "ins")
     return old_text, old_marks, new_text, new_marks
 
 

@@ -19,7 +19,6 @@ changes in meaning rather than in introns.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import html
 import math
 from typing import Any
@@ -28,9 +27,8 @@ from gpdsl.errors import DslError
 from gpdsl.show.chart import Series, line_chart
 from gpdsl.show.player import page, player_script, player_section
 from gpdsl.show.scene import STYLE, scene as make_scene
-from gpdsl.show.treediff import Action
 from gpdsl.syntax import ast as A
-from gpdsl.syntax.printer import flat_spans, format
+from gpdsl.syntax.printer import format
 
 __all__ = ["build_report", "diff_html", "REPORT_CSS"]
 
@@ -60,65 +58,16 @@ _TAG = {"del": ("<del>", "</del>"), "ins": ("<ins>", "</ins>"),
         "move": ('<span class="gp-mv">', "</span>")}
 
 
-def _paint_html(text: str, marks: list[tuple[int, int, str]]) -> str:
-    """``text`` escaped, with each character styled by the innermost mark over it
-    (the same rule as the terminal renderer of :mod:`gpdsl.show.diff`)."""
-    style: list[str | None] = [None] * len(text)
-    for start, end, s in sorted(marks, key=lambda m: -(m[1] - m[0])):
-        for k in range(start, end):
-            style[k] = s
-    out: list[str] = []
-    k = 0
-    while k < len(text):
-        mark, j = style[k], k
-        while j < len(text) and style[j] == mark:
-            j += 1
-        chunk = _esc(text[k:j])
-        out.append(chunk if mark is None else f"{_TAG[mark][0]}{chunk}{_TAG[mark][1]}")
-        k = j
-    return "".join(out)
-
-
-def _tree_side(tree: A.Expr, actions: list[Action], side: str) -> str:
-    text, spans, labels = flat_spans(tree)
-    marks: list[tuple[int, int, str]] = []
-    changed = "del" if side == "old" else "ins"
-    for a in actions:
-        path = a.old_path if side == "old" else a.new_path
-        if path is None:
-            continue
-        if a.kind in ("delete", "insert", "replace"):
-            marks.append((*spans[path], changed))
-        elif a.kind == "move":
-            marks.append((*spans[path], "move"))
-        elif a.kind == "update":
-            marks.append((*labels[path], changed))
-    return _paint_html(text, marks)
-
-
-def _sequence_sides(table: A.OpTable, old: tuple[int, ...], new: tuple[int, ...]
-                    ) -> tuple[str, str]:
-    sm = difflib.SequenceMatcher(a=list(old), b=list(new), autojunk=False)
-    t_old: set[int] = set()
-    t_new: set[int] = set()
-    for tag, i1, i2, j1, j2 in sm.get_opcodes():
-        if tag != "equal":
-            t_old.update(range(i1, i2))
-            t_new.update(range(j1, j2))
-
-    def side(codes: tuple[int, ...], touched: set[int], tag: str) -> str:
-        words = [f"<{tag}>{_esc(table.name(c))}</{tag}>" if i in touched
-                 else _esc(table.name(c)) for i, c in enumerate(codes)]
-        return " ".join(words) or "(empty)"
-
-    return side(old, t_old, "del"), side(new, t_new, "ins")
+def _html(chunk: str, mark: str | None) -> str:
+    text = _esc(chunk)
+    return text if mark is None else f"{_TAG[mark][0]}{text}{_TAG[mark][1]}"
 
 
 def diff_html(old: A.Controller | A.Sequence, new: A.Controller | A.Sequence) -> str:
     """The structural diff of two controllers as HTML: per changed component, the
     old and the new text with only the changed nodes marked (``<del>``,
     ``<ins>``, moves in blue), then the edit script as plain text."""
-    from gpdsl.show.diff import diff_controllers, render
+    from gpdsl.show.diff import diff_controllers, paint, render, sequence_marks, tree_marks
 
     d = diff_controllers(old, new)
     if d.identical:
@@ -129,10 +78,12 @@ def diff_html(old: A.Controller | A.Sequence, new: A.Controller | A.Sequence) ->
             continue
         counts = ", ".join(f"{n} {k}" for k, n in sorted(c.counts().items()))
         if d.kind == "tree":
-            o, n = _tree_side(c.old, c.actions, "old"), _tree_side(c.new, c.actions, "new")
+            o = paint(*tree_marks(c.old, c.actions, "old"), _html)
+            n = paint(*tree_marks(c.new, c.actions, "new"), _html)
         else:
             assert d.table is not None
-            o, n = _sequence_sides(d.table, c.old, c.new)
+            old_text, old_marks, new_text, new_marks = sequence_marks(d.table, c.old, c.new)
+            o, n = paint(old_text, old_marks, _html), paint(new_text, new_marks, _html)
         rows.append(f"<h3>{_esc(c.name)} <small>({_esc(counts)}; distance {c.distance})"
                     f"</small></h3>\n<pre><span class=\"gp-side-old\">- {o}</span>\n"
                     f"<span class=\"gp-side-new\">+ {n}</span></pre>")
