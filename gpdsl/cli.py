@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import difflib
 import importlib
+import math
 import os
 import sys
 import tempfile
@@ -24,7 +25,7 @@ from gpdsl.syntax.parser import load, parse
 from gpdsl.syntax.printer import WIDTH, format
 from gpdsl.types import check
 
-__all__ = ["main"]
+__all__ = ["main", "report", "seconds_arg"]
 
 #: Modules that add subcommands; each has ``register(subparsers)``.
 _COMMAND_MODULES = (
@@ -32,6 +33,17 @@ _COMMAND_MODULES = (
     "gpdsl.evolution.command",
     "gpdsl.show.command",
 )
+
+
+def seconds_arg(text: str) -> float:
+    """argparse type of every ``--seconds``-like option: (0, 3600] seconds."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number of seconds: {text!r}") from None
+    if not (math.isfinite(value) and 0 < value <= 3600):
+        raise argparse.ArgumentTypeError(f"must be between 0 and 3600 seconds, found {text}")
+    return value
 
 
 def _color(stream: object) -> bool:

@@ -15,10 +15,11 @@ run directory is created. numpy, pymunk and rich load only when the command runs
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 from typing import Any
+
+from gpdsl.cli import seconds_arg
 
 __all__ = ["register", "OPTION_FLAGS"]
 
@@ -52,16 +53,6 @@ def _probability(text: str) -> float:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
     if not 0.0 <= value <= 1.0:
         raise argparse.ArgumentTypeError(f"must be a probability between 0 and 1, found {text}")
-    return value
-
-
-def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number of seconds: {text!r}") from None
-    if not (math.isfinite(value) and 0 < value <= 3600):
-        raise argparse.ArgumentTypeError(f"must be between 0 and 3600 seconds, found {text}")
     return value
 
 
@@ -100,10 +91,10 @@ def register(subparsers: Any) -> None:
     run.add_argument("--out", metavar="DIR", help="the run directory (default "
                      "runs/CREATURE-GENOME-seedSEED, numbered if it exists)")
     run.add_argument("--resume", metavar="DIR", help="continue the run in DIR")
-    run.add_argument("--seconds", type=_seconds, metavar="S",
+    run.add_argument("--seconds", type=seconds_arg, metavar="S",
                      help="simulated seconds per evaluation (default: the creature's "
                           "duration, 10 s)")
-    run.add_argument("--every", type=_seconds, metavar="S",
+    run.add_argument("--every", type=seconds_arg, metavar="S",
                      help="control period of random individuals (default: trees every "
                           "physics step, sequences 0.25 s per op-code)")
     ga = p.add_argument_group("genetic algorithm")

@@ -17,6 +17,7 @@ import json
 import os
 import sys
 
+from gpdsl.cli import seconds_arg
 from gpdsl.errors import DslError
 from gpdsl.show.runspec import ShowError
 from gpdsl.syntax import ast as A
@@ -209,12 +210,6 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
-def _seconds(text: str) -> float:
-    from gpdsl.world.command import _seconds as seconds
-
-    return seconds(text)
-
-
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "play", help="simulate a controller and write an HTML player and an animated GIF",
@@ -228,7 +223,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="the creature (default: the one the controller is written for)")
     p.add_argument("--controller", metavar="NAME",
                    help="a controller or sequence in FILE (needed when it has several)")
-    p.add_argument("--seconds", type=_seconds, default=None, metavar="S",
+    p.add_argument("--seconds", type=seconds_arg, default=None, metavar="S",
                    help="simulated time (default: the run's, else the creature's duration)")
     p.add_argument("--out", metavar="PATH",
                    help="output path without extension (default: CREATURE-CONTROLLER)")
@@ -247,7 +242,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "previous best, and a player of it.")
     p.add_argument("rundir", metavar="RUNDIR")
     p.add_argument("--out", metavar="FILE", help="where to write (default RUNDIR/report.html)")
-    p.add_argument("--seconds", type=_seconds, default=None, metavar="S",
+    p.add_argument("--seconds", type=seconds_arg, default=None, metavar="S",
                    help="simulated time of the player (default: the run's)")
     p.set_defaults(func=_cmd_report)
 

@@ -12,22 +12,12 @@ command runs.
 from __future__ import annotations
 
 import argparse
-import math
 from typing import Any
 
+from gpdsl.cli import seconds_arg
 from gpdsl.errors import DslError, Pos
 
 __all__ = ["register", "resolve"]
-
-
-def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number of seconds: {text!r}") from None
-    if not (math.isfinite(value) and 0 < value <= 3600):
-        raise argparse.ArgumentTypeError(f"seconds must be between 0 and 3600, found {text}")
-    return value
 
 
 def register(subparsers: Any) -> None:
@@ -38,7 +28,7 @@ def register(subparsers: Any) -> None:
                    help="a controller or sequence in FILE")
     p.add_argument("--creature", metavar="NAME",
                    help="the creature to play it on (default: the one it is written for)")
-    p.add_argument("--seconds", type=_seconds, default=None, metavar="S",
+    p.add_argument("--seconds", type=seconds_arg, default=None, metavar="S",
                    help="simulated time (default: the creature's duration, 10 s)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=_cmd_run)
