@@ -73,19 +73,22 @@ def test_local_dask_cluster_gives_the_same_run(program: Path, inline_run: Path,
     assert "dask tcp://127.0.0.1:" in (out / "timing.jsonl").read_text()
 
 
-def test_workers_evaluate_source_text_exactly_as_the_parent(program: Path) -> None:
+def test_workers_evaluate_source_and_wire_text_exactly_as_the_parent(program: Path) -> None:
     import gpdsl
+    from gpdsl.syntax import wire
 
     module = gpdsl.check(gpdsl.load(program))
     creature = module.creature("walker")
     assert creature is not None
-    texts, expected = [], []
+    texts, wires, expected = [], [], []
     for name in ("trot", "march"):
         decl = module.find(name)
         texts.append(gpdsl.format(decl))
+        wires.append(wire.encode(decl))  # type: ignore[arg-type]
         r = gpdsl.evaluate(creature, decl)  # type: ignore[arg-type]
         expected.append((r.fitness, r.exploded))
     assert X.evaluate_texts(gpdsl.format(creature), "walker", texts, None) == expected
+    assert X.evaluate_wire(gpdsl.format(creature), "walker", wires, None) == expected
 
 
 @settings(max_examples=examples(500))

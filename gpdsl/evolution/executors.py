@@ -2,13 +2,15 @@
 
 Every kind goes through the :class:`concurrent.futures.Executor` interface
 (``submit`` and futures), so any executor a user brings works too. What travels
-to a worker is text: the creature's canonical source and each genotype's
-canonical source. The worker parses them (with :func:`gpdsl.parse`, cached per
-creature text), type-checks the genotype against the creature, builds a fresh
-pymunk world and plays it. Why text and not objects: a pymunk space cannot be
-copied exactly mid-run, trees can be 10,000 levels deep (pickle recursion would
-fail on them), and source text is the one representation every part of gpdsl
-already round-trips exactly (``parse(format(x)) == x``, floats by ``repr``).
+to a worker is text: the creature's canonical source (parsed once per worker
+process: :func:`_creature` caches it) and each genotype in the wire form of
+:mod:`gpdsl.syntax.wire` (flat JSON, decoded without a grammar: parsing gpdsl
+source with lark cost a worker ~2.5 ms of a ~14 ms evaluation, the wire form
+~0.2 ms). The worker type-checks the genotype against the creature, builds a
+fresh pymunk world and plays it. Why text and not objects: a pymunk space
+cannot be copied exactly mid-run, trees can be 10,000 levels deep (pickle
+recursion would fail on them), and both texts round-trip exactly (floats by
+``repr``), so a worker plays exactly the genotype the parent holds.
 
 Why results do not depend on the executor: an evaluation is a pure function of
 (creature, genotype, seconds) — the simulator reads no clock and iterates over
@@ -35,10 +37,11 @@ from typing import Protocol
 
 from gpdsl.evolution.rundir import RunError
 from gpdsl.syntax import ast as A
+from gpdsl.syntax.wire import encode
 
 __all__ = [
     "Result", "Evaluator", "InlineEvaluator", "ExecutorEvaluator", "open_evaluator",
-    "evaluate_texts", "usable_cpus", "batch_size", "parse_executor", "executor_label",
+    "evaluate_texts", "evaluate_wire", "usable_cpus", "batch_size", "parse_executor", "executor_label",
 ]
 
 #: (fitness, exploded) of one evaluation.
@@ -92,8 +95,8 @@ def _is_sequence(text: str) -> bool:
 def evaluate_texts(creature_text: str, name: str, texts: Sequence[str],
                    seconds: float | None) -> list[Result]:
     """Evaluate genotypes given as canonical source on the creature given as
-    canonical source: what every worker runs. Module-level, so any executor can
-    ship it by reference."""
+    canonical source (the slower, grammar-parsed twin of :func:`evaluate_wire`,
+    for callers that hold only source text)."""
     from gpdsl.syntax.parser import parse
     from gpdsl.world.simulate import evaluate
 
@@ -105,6 +108,23 @@ def evaluate_texts(creature_text: str, name: str, texts: Sequence[str],
         decl = parse(source, filename="<genotype>").decls[0]
         assert isinstance(decl, (A.Controller, A.Sequence))
         r = evaluate(creature, decl, seconds)
+        out.append((r.fitness, r.exploded))
+    forget_compiled()
+    return out
+
+
+def evaluate_wire(creature_text: str, name: str, wires: Sequence[str],
+                  seconds: float | None) -> list[Result]:
+    """Evaluate genotypes given in the wire form (:func:`gpdsl.syntax.wire.encode`)
+    on the creature given as canonical source: what every worker runs.
+    Module-level, so any executor can ship it by reference."""
+    from gpdsl.syntax.wire import decode
+    from gpdsl.world.simulate import evaluate
+
+    creature = _creature(creature_text, name)
+    out: list[Result] = []
+    for wire in wires:
+        r = evaluate(creature, decode(wire), seconds)
         out.append((r.fitness, r.exploded))
     forget_compiled()
     return out
@@ -179,10 +199,11 @@ class InlineEvaluator:
 
 
 class ExecutorEvaluator:
-    """Evaluation through any :class:`concurrent.futures.Executor`, sending text.
+    """Evaluation through any :class:`concurrent.futures.Executor`, sending text
+    (the creature's source, the genotypes' wire form).
 
     With ``share=True`` (the local process pool) this process evaluates too:
-    it would otherwise sit idle waiting for results, and it needs no parsing,
+    it would otherwise sit idle waiting for results, and it needs no decoding,
     so ``--workers 2`` is this process and one pool process. The pool takes
     batches from the front of the generation, this process from the back; each
     result lands at its batch's index, so the order is the submission order
@@ -210,8 +231,8 @@ class ExecutorEvaluator:
 
     def _submit(self, chunk: Sequence[tuple[str, A.Controller | A.Sequence]],
                 done: Callable[[int], None]) -> cf.Future[list[Result]]:
-        fut = self.executor.submit(evaluate_texts, self.creature_text, self.name,
-                                   [t for t, _ in chunk], self.seconds)
+        fut = self.executor.submit(evaluate_wire, self.creature_text, self.name,
+                                   [encode(g) for _, g in chunk], self.seconds)
         n = len(chunk)
 
         def finished(_: cf.Future[list[Result]]) -> None:
