@@ -3,12 +3,15 @@
 1. **Speed-up.** The same run (the example walker, tree genome, ten-second
    evaluations) with ``--workers 1`` (in this process) and ``--workers 2`` (this
    process and a pool of one), and for reference on user-supplied pools of one
-   and two processes (all work sent as text, the parent idle), interleaved over
+   and two processes (all work sent as wire text, the parent idle), interleaved over
    ``--rounds`` rounds (the machine is shared: medians are printed). Rates are
    simulated evaluations per second of evaluation time, generation 0 excluded
    (it pays for starting the pool). All run directories must be identical, or
    the benchmark fails. Target: ``--workers 2`` >= 1.8x ``--workers 1`` on two
-   cores.
+   cores. What the machine itself allows is printed next to it: two processes
+   against one on perfectly parallel work with no communication at all (a pure
+   Python loop, and plain simulations of the walker's ``trot`` controller), so
+   a shortfall can be told from a limit of the machine.
 2. **README demo.** ``gpdsl evolve creatures/walker.gp --creature walker --genome
    tree --generations 30`` (default population) as a subprocess, wall time.
 3. **Memory.** A 1,000-individual run over ``--memory-generations`` generations
@@ -62,6 +65,50 @@ def _warm(pool: cf.ProcessPoolExecutor, n: int) -> None:
 CONFIGS = ("--workers 1", "--workers 2", "pool of 1", "pool of 2")
 
 
+def _spin(n: int) -> float:
+    """Pure CPU work (no memory traffic, no I/O): seconds taken."""
+    t0 = time.perf_counter()
+    x = 0
+    for i in range(n):
+        x += i * i % 7
+    return time.perf_counter() - t0
+
+
+def _simulations(n: int) -> float:
+    """``n`` evaluations of the walker's hand-written trot: seconds taken."""
+    from gpdsl.syntax.parser import load
+    from gpdsl.types import check
+    from gpdsl.world.simulate import evaluate
+
+    module = check(load(WALKER))
+    creature, trot = module.creature("walker"), module.find("trot")
+    assert creature is not None and trot is not None
+    evaluate(creature, trot)  # type: ignore[arg-type]  # warm caches and imports
+    t0 = time.perf_counter()
+    for _ in range(n):
+        evaluate(creature, trot)  # type: ignore[arg-type]
+    return time.perf_counter() - t0
+
+
+def machine_reference(rounds: int) -> None:
+    """Two processes against one on the same fixed work, no communication: the
+    most any two-worker run can gain on this machine (interleaved rounds)."""
+    spawn = multiprocessing.get_context("spawn")
+    work = {"pure Python loop": (_spin, 10_000_000), "walker simulations": (_simulations, 80)}
+    ratios: dict[str, list[float]] = {k: [] for k in work}
+    with cf.ProcessPoolExecutor(2, mp_context=spawn) as pool:
+        _warm(pool, 2)
+        for _ in range(rounds):
+            for label, (fn, n) in work.items():
+                alone = pool.submit(fn, n).result()
+                pair = list(pool.map(fn, [n, n]))
+                ratios[label].append(2 * alone / max(pair))
+    print("machine reference: 2 processes / 1 on perfectly parallel work (no IPC), medians")
+    for label, values in ratios.items():
+        print(f"  {label:20s} {statistics.median(values):.2f}x  (rounds: "
+              f"{', '.join(f'{x:.2f}' for x in values)})")
+
+
 def speedup(rounds: int, population: int, generations: int) -> None:
     options: dict[str, Any] = {"population": population, "generations": generations,
                                "seed": 0}
@@ -92,8 +139,8 @@ def speedup(rounds: int, population: int, generations: int) -> None:
           f"{generations} generations, 10 s evaluations, {rounds} round(s), medians")
     notes = {"--workers 1": "in this process, ASTs, no parsing",
              "--workers 2": "this process + a pool of 1",
-             "pool of 1": "reference: text to one pool process, parent idle",
-             "pool of 2": "reference: text to two pool processes, parent idle"}
+             "pool of 1": "reference: wire text to one pool process, parent idle",
+             "pool of 2": "reference: wire text to two pool processes, parent idle"}
     for label, value in med.items():
         print(f"  {label:12s} {value:7.1f} evaluations/s  ({notes[label]}; rounds: "
               f"{', '.join(f'{x:.1f}' for x in rates[label])})")
@@ -162,6 +209,7 @@ def main() -> None:
           f"({os.cpu_count()} CPUs)")
     if not args.skip_speedup:
         speedup(args.rounds, args.population, args.generations)
+        machine_reference(args.rounds)
     if not args.skip_demo:
         demo()
     if not args.skip_memory:
