@@ -208,7 +208,19 @@ class ExecutorEvaluator:
     batches from the front of the generation, this process from the back; each
     result lands at its batch's index, so the order is the submission order
     whoever evaluated what. Only a couple of batches per pool process are in
-    flight at a time, so the two ends meet with little waiting.
+    flight at a time (one running, one queued, so the pool never waits for
+    this busy process to hand it work), so the two ends meet with little
+    waiting.
+
+    The end of a generation: once nothing is left to hand out, this process
+    would wait for every batch still in the pool, one of them possibly not
+    started yet: up to two evaluations (~25 ms of a ~350 ms generation at
+    ``--workers 2``). Instead it evaluates the newest unfinished pool batches
+    itself (a batch already in a process pool's call queue cannot be
+    cancelled) and keeps whichever result arrives first; the two are equal
+    because evaluation is pure, so the run does not change. A pool process
+    left finishing a duplicate does so while this process breeds the next
+    generation, and its progress count is dropped.
     """
 
     def __init__(self, executor: cf.Executor, creature: A.Creature, seconds: float | None,
@@ -230,13 +242,20 @@ class ExecutorEvaluator:
         self._closer = closer
 
     def _submit(self, chunk: Sequence[tuple[str, A.Controller | A.Sequence]],
-                done: Callable[[int], None]) -> cf.Future[list[Result]]:
+                done: Callable[[int], None], claimed: set[int] | None = None,
+                index: int = -1) -> cf.Future[list[Result]]:
         fut = self.executor.submit(evaluate_wire, self.creature_text, self.name,
                                    [encode(g) for _, g in chunk], self.seconds)
         n = len(chunk)
 
         def finished(_: cf.Future[list[Result]]) -> None:
-            done(n)
+            # set.add is atomic under the GIL: the first of this process and the
+            # pool to finish a batch counts it.
+            if claimed is None:
+                done(n)
+            elif index not in claimed:
+                claimed.add(index)
+                done(n)
 
         fut.add_done_callback(finished)
         return fut
@@ -252,23 +271,10 @@ class ExecutorEvaluator:
                 for i, chunk in enumerate(batches):
                     futures[i] = self._submit(chunk, done)
             else:
-                queue = collections.deque(range(len(batches)))
-                depth = IN_FLIGHT * max(1, self.workers - 1)
-
-                def top_up() -> None:
-                    while queue and sum(not f.done() for f in futures.values()) < depth:
-                        i = queue.popleft()
-                        futures[i] = self._submit(batches[i], done)
-
-                top_up()
-                while queue:
-                    i = queue.pop()
-                    results[i] = _evaluate_asts(self.creature, [g for _, g in batches[i]],
-                                                self.seconds)
-                    done(len(batches[i]))
-                    top_up()
+                self._share_work(batches, results, futures, done)
             for i, fut in futures.items():
-                results[i] = [(float(f), bool(e)) for f, e in fut.result()]
+                if results[i] is None:
+                    results[i] = [(float(f), bool(e)) for f, e in fut.result()]
         except BaseException:
             for fut in futures.values():
                 fut.cancel()
@@ -279,6 +285,40 @@ class ExecutorEvaluator:
         if len(out) != len(items):  # pragma: no cover - a broken executor
             raise RuntimeError(f"executor returned {len(out)} results for {len(items)}")
         return out
+
+    def _share_work(self, batches: list[Sequence[tuple[str, A.Controller | A.Sequence]]],
+                    results: list[list[Result] | None],
+                    futures: dict[int, cf.Future[list[Result]]],
+                    done: Callable[[int], None]) -> None:
+        """Evaluate batches from the back here while the pool takes them from the
+        front, then take over unfinished pool batches (see the class notes)."""
+        queue = collections.deque(range(len(batches)))
+        depth = IN_FLIGHT * max(1, self.workers - 1)
+        claimed: set[int] = set()
+
+        def top_up() -> None:
+            while queue and sum(not f.done() for f in futures.values()) < depth:
+                i = queue.popleft()
+                futures[i] = self._submit(batches[i], done, claimed, i)
+
+        def here(i: int) -> None:
+            results[i] = _evaluate_asts(self.creature, [g for _, g in batches[i]],
+                                        self.seconds)
+            if i not in claimed:
+                claimed.add(i)
+                done(len(batches[i]))
+
+        top_up()
+        while queue:
+            here(queue.pop())
+            top_up()
+        # The oldest unfinished batches (one per pool process) are presumably
+        # running and end sooner than this process could redo them; the newer
+        # ones are queued behind them: redo those, newest first.
+        waiting = [i for i in sorted(futures) if not futures[i].done()]
+        for i in reversed(waiting[max(1, self.workers - 1):]):
+            if not futures[i].done():
+                here(i)
 
     def close(self) -> None:
         if self._owned:
