@@ -54,8 +54,13 @@ TASKS_PER_WORKER = 4
 #: A local process pool costs a fraction of a millisecond per task: one simulation
 #: per task balances best.
 LOCAL_BATCH = 1
-#: Tasks queued per pool process while this process evaluates its share.
-IN_FLIGHT = 2
+#: Tasks in flight per pool process while this process evaluates its share: one
+#: running, two queued. This process tops the queue up only between its own
+#: evaluations (~12 ms), and the executor's threads then wait for the GIL (up to
+#: a 5 ms switch interval each); with one queued task the pool process ran dry
+#: (93-96% busy), with two it stays ~98% busy. The end of a generation does not
+#: suffer: queued tasks are redone here (see ExecutorEvaluator).
+IN_FLIGHT = 3
 
 
 def usable_cpus() -> int:
@@ -207,15 +212,15 @@ class ExecutorEvaluator:
     so ``--workers 2`` is this process and one pool process. The pool takes
     batches from the front of the generation, this process from the back; each
     result lands at its batch's index, so the order is the submission order
-    whoever evaluated what. Only a couple of batches per pool process are in
-    flight at a time (one running, one queued, so the pool never waits for
-    this busy process to hand it work), so the two ends meet with little
-    waiting.
+    whoever evaluated what. Only :data:`IN_FLIGHT` batches per pool process are
+    in flight at a time (one running, the others queued, so the pool does not
+    wait for this busy process to hand it work), so the two ends meet with
+    little waiting.
 
     The end of a generation: once nothing is left to hand out, this process
-    would wait for every batch still in the pool, one of them possibly not
-    started yet: up to two evaluations (~25 ms of a ~350 ms generation at
-    ``--workers 2``). Instead it evaluates the newest unfinished pool batches
+    would wait for every batch still in the pool, the queued ones not started
+    yet: 10-20 ms of a ~350 ms generation at ``--workers 2`` measured with one
+    queued. Instead it evaluates the newest unfinished pool batches
     itself (a batch already in a process pool's call queue cannot be
     cancelled) and keeps whichever result arrives first; the two are equal
     because evaluation is pure, so the run does not change. A pool process
@@ -314,11 +319,15 @@ class ExecutorEvaluator:
             top_up()
         # The oldest unfinished batches (one per pool process) are presumably
         # running and end sooner than this process could redo them; the newer
-        # ones are queued behind them: redo those, newest first.
-        waiting = [i for i in sorted(futures) if not futures[i].done()]
-        for i in reversed(waiting[max(1, self.workers - 1):]):
-            if not futures[i].done():
-                here(i)
+        # ones are queued behind them: redo those, newest first, looking again
+        # after each (meanwhile the pool may have started the next one).
+        running = max(1, self.workers - 1)
+        while True:
+            waiting = [i for i in sorted(futures) if not futures[i].done()
+                       and i not in claimed]
+            if len(waiting) <= running:
+                break
+            here(waiting[-1])
 
     def close(self) -> None:
         if self._owned:
