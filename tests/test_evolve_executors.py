@@ -128,3 +128,38 @@ def test_unreachable_dask_scheduler_is_a_clear_error(tmp_path: Path, capsys) -> 
     err = capsys.readouterr().err
     assert "cannot connect to the Dask scheduler" in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_this_process_and_a_pool_count_each_evaluation_once(program: Path) -> None:
+    """The end of a generation redoes queued pool batches here: results stay in
+    submission order, equal to the inline ones, and progress counts each
+    evaluation once whoever finished it first."""
+    import threading
+
+    import numpy as np
+
+    import gpdsl
+    from gpdsl.evolution.breed import initial_population
+    from gpdsl.evolution.options import Options
+
+    creature = gpdsl.check(gpdsl.load(program)).creature("walker")
+    assert creature is not None
+    names = [f"n{i}" for i in range(12)]
+    pop = initial_population(creature, "tree", [], Options().replace(population=12),
+                             np.random.default_rng(5), names)
+    items = [(ind.text, ind.genotype) for ind in pop]
+    inline = X.InlineEvaluator(creature, 1.0).evaluate(items, lambda n: None)
+    shared = X.open_evaluator(creature, 1.0, workers=2)
+    counted: list[int] = []
+    lock = threading.Lock()
+
+    def done(n: int) -> None:
+        with lock:
+            counted.append(n)
+
+    try:
+        for _ in range(3):
+            assert shared.evaluate(items, done) == inline
+    finally:
+        shared.close()  # joins the pool's threads: every callback has run
+    assert sum(counted) == 3 * len(items)

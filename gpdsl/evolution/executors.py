@@ -32,6 +32,7 @@ import math
 import multiprocessing
 import os
 import socket
+import threading
 from collections.abc import Callable, Sequence
 from typing import Protocol
 
@@ -247,19 +248,15 @@ class ExecutorEvaluator:
         self._closer = closer
 
     def _submit(self, chunk: Sequence[tuple[str, A.Controller | A.Sequence]],
-                done: Callable[[int], None], claimed: set[int] | None = None,
+                done: Callable[[int], None], claimed: Callable[[int], bool] | None = None,
                 index: int = -1) -> cf.Future[list[Result]]:
         fut = self.executor.submit(evaluate_wire, self.creature_text, self.name,
                                    [encode(g) for _, g in chunk], self.seconds)
         n = len(chunk)
 
         def finished(_: cf.Future[list[Result]]) -> None:
-            # set.add is atomic under the GIL: the first of this process and the
-            # pool to finish a batch counts it.
-            if claimed is None:
-                done(n)
-            elif index not in claimed:
-                claimed.add(index)
+            # The first of this process and the pool to finish a batch counts it.
+            if claimed is None or claimed(index):
                 done(n)
 
         fut.add_done_callback(finished)
@@ -299,18 +296,25 @@ class ExecutorEvaluator:
         front, then take over unfinished pool batches (see the class notes)."""
         queue = collections.deque(range(len(batches)))
         depth = IN_FLIGHT * max(1, self.workers - 1)
-        claimed: set[int] = set()
+        finished: set[int] = set()
+        lock = threading.Lock()
+
+        def claim(i: int) -> bool:
+            """True for the first caller per batch (this thread or the pool's)."""
+            with lock:
+                first = i not in finished
+                finished.add(i)
+                return first
 
         def top_up() -> None:
             while queue and sum(not f.done() for f in futures.values()) < depth:
                 i = queue.popleft()
-                futures[i] = self._submit(batches[i], done, claimed, i)
+                futures[i] = self._submit(batches[i], done, claim, i)
 
         def here(i: int) -> None:
             results[i] = _evaluate_asts(self.creature, [g for _, g in batches[i]],
                                         self.seconds)
-            if i not in claimed:
-                claimed.add(i)
+            if claim(i):
                 done(len(batches[i]))
 
         top_up()
@@ -324,7 +328,7 @@ class ExecutorEvaluator:
         running = max(1, self.workers - 1)
         while True:
             waiting = [i for i in sorted(futures) if not futures[i].done()
-                       and i not in claimed]
+                       and results[i] is None]
             if len(waiting) <= running:
                 break
             here(waiting[-1])
