@@ -17,10 +17,10 @@ import importlib
 import math
 import os
 import sys
-import tempfile
 from collections.abc import Sequence
 
 from gpdsl.errors import DslError
+from gpdsl.files import write_atomic
 from gpdsl.syntax.parser import load, parse
 from gpdsl.syntax.printer import WIDTH, format
 from gpdsl.types import check
@@ -83,23 +83,6 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_atomic(path: str, text: str) -> None:
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".gpdsl-fmt-", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
-            f.write(text)
-        try:
-            os.chmod(tmp, os.stat(path).st_mode & 0o7777)
-        except OSError:
-            pass
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def _cmd_fmt(args: argparse.Namespace) -> int:
     status = 0
     changed = []
@@ -127,7 +110,7 @@ def _cmd_fmt(args: argparse.Namespace) -> int:
         if args.check:
             print(f"would reformat {path}", file=sys.stderr)
         elif not args.diff:
-            _write_atomic(path, new)
+            write_atomic(path, new)
             print(f"reformatted {path}", file=sys.stderr)
     if (args.check or args.diff) and changed:
         status = 1

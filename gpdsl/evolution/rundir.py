@@ -24,18 +24,16 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 from gpdsl.errors import DslError
+from gpdsl.files import TMP_PREFIX, atomic_file, write_atomic
 from gpdsl.syntax import ast as A
 
 __all__ = [
-    "FORMAT", "CHECKPOINT_FORMAT", "TMP_PREFIX", "FILE_MODE", "DIR_MODE", "RunError", "Member",
+    "FORMAT", "CHECKPOINT_FORMAT", "TMP_PREFIX", "DIR_MODE", "RunError", "Member",
     "individual_name", "population_path", "lineage_path", "write_text", "atomic_file",
     "read_json", "read_lines", "write_lines", "read_run", "read_checkpoint", "is_run",
     "population_block", "parse_fitness", "load_generation", "best_of", "clean_stale",
@@ -44,7 +42,6 @@ __all__ = [
 FORMAT = "gpdsl-run/1"
 CHECKPOINT_FORMAT = "gpdsl-checkpoint/1"
 #: Temporary files start with this; a resumed run deletes the ones a kill left.
-TMP_PREFIX = ".gpdsl-tmp-"
 FITNESS_COMMENT = "# fitness: "
 EXPLODED_COMMENT = "# exploded"
 
@@ -89,37 +86,14 @@ def _umask() -> int:
     return mask
 
 
-#: Permissions new files and folders get (mkstemp and mkdtemp would make them
-#: private to their owner; a run directory is meant to be shared).
-FILE_MODE = 0o666 & ~_umask()
+#: Permissions new folders get (mkdtemp would make them private to their owner;
+#: a run directory is meant to be shared). Files: see gpdsl.files.
 DIR_MODE = 0o777 & ~_umask()
-
-
-@contextmanager
-def atomic_file(path: Path) -> Iterator[IO[str]]:
-    """A text stream that becomes ``path`` only when the block ends without error:
-    written to a temporary file next to it, flushed to disk, then renamed over
-    ``path``. Streaming keeps a 1,000-individual population out of RAM."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=TMP_PREFIX, suffix=".tmp")
-    try:
-        os.chmod(fd, FILE_MODE)
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as stream:
-            yield stream
-            stream.flush()
-            os.fsync(stream.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
 
 
 def write_text(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` atomically."""
-    with atomic_file(path) as f:
-        f.write(text)
+    write_atomic(path, text)
 
 
 def dumps(obj: Any) -> str:

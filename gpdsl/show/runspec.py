@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from gpdsl.errors import DslError
+from gpdsl.files import write_atomic
 from gpdsl.syntax import ast as A
 
 __all__ = ["ShowError", "write_text", "RunSpec", "split_spec", "resolve_spec",
@@ -39,30 +40,11 @@ class ShowError(DslError):
 
 
 def write_text(path: str, text: str | bytes) -> None:
-    """Write ``path`` atomically (temporary file in the same folder, fsync,
-    rename), with the permissions a plain ``open`` would give it."""
-    import tempfile
-
-    folder = os.path.dirname(os.path.abspath(path))
-    data = text.encode("utf-8") if isinstance(text, str) else text
+    """Write ``path`` atomically; an OS failure is a :class:`ShowError`."""
     try:
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=".gpdsl-tmp-", suffix=".tmp")
+        write_atomic(path, text)
     except OSError as err:
         raise ShowError(f"cannot write: {err.strerror or err}", path) from None
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except OSError as err:
-        raise ShowError(f"cannot write: {err.strerror or err}", path) from None
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 @dataclass(frozen=True, slots=True)
