@@ -47,9 +47,12 @@ class DslError(Exception):
         return [self, *self.others]
 
     def render(self) -> str:
-        """``FILE:LINE:COL: error: MESSAGE`` plus the source line and a caret."""
+        """``FILE:LINE:COL: error: MESSAGE`` plus the source line and a caret, or
+        ``FILE: error: MESSAGE`` for an error with no line (a file or a folder)."""
+        if self.line <= 0:  # about a file or folder as a whole: no place to show
+            return f"{self.filename}: error: {self.message}"
         head = f"{self.filename}:{self.line}:{self.column}: error: {self.message}"
-        if self.source_line is None or self.line <= 0:
+        if self.source_line is None:
             return head
         text = self.source_line.rstrip("\n").expandtabs(1)
         if len(text) > 200:  # a line of binary junk must not flood the terminal

@@ -50,11 +50,6 @@ class RunError(DslError):
     """A problem with a run directory or a run's setup rather than with a line of
     a program: rendered ``PATH: error: MESSAGE`` (no line and column to show)."""
 
-    def render(self) -> str:
-        if self.line > 0:
-            return super().render()
-        return f"{self.filename}: error: {self.message}"
-
 
 @dataclass(frozen=True, slots=True)
 class Member:

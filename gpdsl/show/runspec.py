@@ -33,11 +33,6 @@ class ShowError(DslError):
     """A mistake about a file or a directory as a whole (no line to point at):
     rendered ``PATH: error: MESSAGE`` rather than with a ``:0:0`` location."""
 
-    def render(self) -> str:
-        if self.line > 0:
-            return super().render()
-        return f"{self.filename}: error: {self.message}"
-
 
 def write_text(path: str, text: str | bytes) -> None:
     """Write ``path`` atomically; an OS failure is a :class:`ShowError`."""
