@@ -20,6 +20,17 @@ A claw is a point of a bone (its ``start``, ``mid`` or ``end``).
 * **RELEASED** (state 1) removes the pin (or stops waiting). Setting a claw to the
   state it already has changes nothing: a gripping claw stays pinned where it first
   gripped; it does not slide to a new point.
+* A claw's **strength** is finite: its pin pulls with at most ``CLAW_STRENGTH``
+  times the creature's weight (under standard gravity at least); a bigger load
+  makes it slip. Why: a pinned claw point lying on the floor is held twice, by
+  the pin and by the floor contact at the same place. Those constraints are
+  redundant, and pymunk's iterative solver lets their warm-started impulses
+  grow without bound in opposite directions (measured: a million times the
+  creature's weight after a few seconds), harmless until the contact point
+  vanishes and the pin's impulse lands on the bone in one step: the creature
+  shot through the floor at 500 m/s. Capped, the tug of war stays bounded; no
+  gait of the example creatures ever needs as much (their peak is about 160
+  weights on walker, trot and march play the same as before).
 """
 
 from __future__ import annotations
@@ -35,10 +46,12 @@ from gpdsl.world import build as B
 from gpdsl.world.sensors import track_contact
 
 __all__ = ["Actuator", "SpringActuator", "AngularActuator", "MotorActuator",
-           "ClawActuator", "CLAW_REACH"]
+           "ClawActuator", "CLAW_REACH", "CLAW_STRENGTH", "claw_force"]
 
 #: How far (cm) a claw point's surface may be above the floor and still grip.
 CLAW_REACH = 1.0
+#: The most a gripping claw pulls, in creature weights (see the module notes).
+CLAW_STRENGTH = 100.0
 
 
 class Actuator(Protocol):
@@ -47,6 +60,18 @@ class Actuator(Protocol):
     state: int
 
     def set(self, state: int) -> None: ...
+
+
+def _clamped(world: B.World, what: str, name: str, stiffness: float, kappa: float,
+             unit: str) -> float:
+    """``stiffness``, or the stiffest the time step integrates (build.py's notes)."""
+    top = B.stable_stiffness(kappa, world.dt)
+    if stiffness <= top:
+        return stiffness
+    world.notes.append(f"{what} '{name}': stiffness {stiffness:g} is more than the "
+                       f"time step integrates between its bones; simulated at {top:.4g} "
+                       f"{unit}")
+    return top
 
 
 def _rest_angle(degrees: float) -> float:
@@ -79,6 +104,10 @@ class SpringActuator:
         else:
             lengths = tuple(f * drawn for f in B.SPRING_FRACTIONS)
         stiffness = part.stiffness if part.stiffness is not None else B.SPRING_STIFFNESS
+        kappa = 0.0
+        for bone, (x, y) in ((ba, la), (bb, lb)):
+            kappa += 1.0 / bone.mass + (x * x + y * y) / bone.body.moment
+        stiffness = _clamped(world, "spring", part.name, stiffness, kappa, "per cm")
         damping = part.damping if part.damping is not None else B.SPRING_DAMPING
         c = pymunk.DampedSpring(ba.body, bb.body, la, lb, lengths[1], stiffness, damping)
         c.collide_bodies = False
@@ -109,6 +138,9 @@ class AngularActuator:
         j = world.joints[ji]
         angles = tuple(float(v) for v in (part.angles or B.ANGULAR_ANGLES))
         stiffness = part.stiffness if part.stiffness is not None else B.ANGULAR_STIFFNESS
+        a, b = world.bones[j.a].body, world.bones[j.b].body
+        stiffness = _clamped(world, "angular spring", part.name, stiffness,
+                             1.0 / a.moment + 1.0 / b.moment, "per radian")
         damping = part.damping if part.damping is not None else B.ANGULAR_DAMPING
         c = pymunk.DampedRotarySpring(world.bones[j.a].body, world.bones[j.b].body,
                                       _rest_angle(angles[1]), stiffness, damping)
@@ -152,6 +184,14 @@ class MotorActuator:
             self.constraint.rate = self.rates[state]
 
 
+def claw_force(world: B.World) -> float:
+    """The most a claw of ``world`` pulls: :data:`CLAW_STRENGTH` creature weights,
+    under the creature's gravity or standard gravity, whichever is stronger (a
+    claw holds in a weightless world too)."""
+    g = max(abs(world.creature.setting("gravity")), B.STANDARD_GRAVITY)
+    return CLAW_STRENGTH * world.total_mass * g
+
+
 @dataclass(slots=True, eq=False)  # identity: it is looked up in World.pending
 class ClawActuator:
     """A claw (see the module docstring for the rule). ``pin`` is the PivotJoint
@@ -161,6 +201,7 @@ class ClawActuator:
     world: B.World = field(repr=False)
     bone: int
     local: tuple[float, float]
+    strength: float = math.inf
     state: int = 1
     pin: pymunk.PivotJoint | None = None
     kind: str = "claw"
@@ -170,7 +211,8 @@ class ClawActuator:
         i = world.bone_index[part.at.bone]
         # The rule needs the bone's floor contact, so claw bones are always tracked.
         track_contact(world, i)
-        return cls(part.name, world, i, world.bones[i].local(part.at.where))
+        return cls(part.name, world, i, world.bones[i].local(part.at.where),
+                   claw_force(world))
 
     @property
     def holding(self) -> bool:
@@ -207,6 +249,7 @@ class ClawActuator:
         # Both anchors given: pymunk's one-pivot form converts the point back to
         # local coordinates in Python, twice the cost, and we know them already.
         self.pin = pymunk.PivotJoint(world.space.static_body, bb.body, p, self.local)
+        self.pin.max_force = self.strength
         world.space.add(self.pin)
         return True
 

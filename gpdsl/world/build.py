@@ -27,6 +27,21 @@ How each part becomes physics:
 * **claw**: see :mod:`gpdsl.world.actuators`.
 * The **floor** is a static segment whose top surface is the line y = 0.
 
+**Stiffness the time step can integrate.** pymunk applies a spring's force
+explicitly, once per step, so a spring too stiff for the masses it joins
+oscillates faster than the step resolves and gains energy every step until the
+creature flies apart (measured: a 5,000 spring on a 0.1 kg foot tore its joints
+20 m apart, with no explosion flagged). A spring (angular spring) is therefore
+simulated with at most the stiffness at which the two bones alone would
+oscillate at ``STABLE_OMEGA_DT`` radians per step: ``k <= (STABLE_OMEGA_DT /
+dt)^2 / kappa``, where ``kappa`` bounds the inverse effective mass of the pair
+(``1/m_a + 1/m_b + r_a^2/I_a + r_b^2/I_b`` for a spring with anchors ``r`` from
+the bones' centres, ``1/I_a + 1/I_b`` for an angular spring). Explicit
+integration is stable up to 2 radians per step; the margin covers the
+constraints and contacts that couple the pair to the rest of the body. None of
+the example creatures comes near the bound; each clamped stiffness is recorded in
+:attr:`World.notes` (``gpdsl run`` prints them).
+
 A creature drawn partly below the floor is lifted (vertically, as a whole) until
 its lowest bone surface rests on y = 0; otherwise it starts where it is drawn
 and falls. Every active component starts in its middle state (index 1: relaxed,
@@ -65,7 +80,8 @@ __all__ = [
     "DENSITY", "BONE_RADIUS", "BONE_FRICTION", "SPRING_STIFFNESS", "SPRING_DAMPING",
     "SPRING_FRACTIONS", "ANGULAR_ANGLES", "ANGULAR_STIFFNESS", "ANGULAR_DAMPING",
     "MOTOR_SPEED", "MOTOR_TORQUE", "FRAME_DT", "SUBSTEPS", "ITERATIONS", "COLLISION_SLOP",
-    "FLOOR_HALF_LENGTH", "FLOOR_TYPE", "GROUP",
+    "FLOOR_HALF_LENGTH", "FLOOR_TYPE", "GROUP", "STANDARD_GRAVITY", "STABLE_OMEGA_DT",
+    "stable_stiffness",
 ]
 
 # --- documented defaults (see the module docstring) --------------------------------
@@ -98,6 +114,17 @@ FLOOR_RADIUS = 50.0
 FLOOR_TYPE = 1
 #: ShapeFilter group of the creature (one creature per space).
 GROUP = 1
+#: cm/s^2, the default gravity's magnitude.
+STANDARD_GRAVITY = 981.0
+#: Radians per physics step at which the stiffest spring a pair of bones gets
+#: would oscillate (see the module notes).
+STABLE_OMEGA_DT = 1.0
+
+
+def stable_stiffness(kappa: float, dt: float) -> float:
+    """The stiffest spring a pair with inverse effective mass ``kappa`` gets at
+    time step ``dt`` (see the module notes)."""
+    return (STABLE_OMEGA_DT / dt) ** 2 / kappa if kappa > 0.0 else math.inf
 
 
 def point_offset(where: str, length: float) -> float:
@@ -165,6 +192,9 @@ class World:
     tracked: list[bool] = field(default_factory=list)
     #: Claws set to GRIPPING that do not touch the floor yet (see actuators.py).
     pending: list = field(default_factory=list)
+    #: What the world changed from the creature as written, one sentence each
+    #: (a spring's stiffness clamped to what the time step integrates).
+    notes: list[str] = field(default_factory=list)
 
     @property
     def total_mass(self) -> float:

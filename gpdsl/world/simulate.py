@@ -19,16 +19,18 @@ record one frame per 1/60 s. Playback of the two genotypes:
 Tick ``k`` happens at the first physics step whose time is at least ``k * every``;
 a period shorter than one physics step means a tick every step.
 
-Explosions: pymunk never raises when a simulation blows up; it drifts to huge
-values and then NaN. Every :data:`CHECK_EVERY` physics steps (and after the last)
-every bone is checked with ``abs()`` (``not abs(v) <= bound`` is also true for
-NaN): its position against :data:`POSITION_BOUND`, and its kinetic energy against
-that of the bone moving at :data:`SPEED_BOUND` (one number bounds speed and spin).
-A sensor that reads an infinite angle ends the evaluation the same way. A failed
-check ends the evaluation with ``exploded=True`` and ``fitness`` =
-:data:`PENALTY`, lower than any fitness a sane run can reach (a sane centre of
-mass stays within the position bound); ``distance`` is then the displacement at
-the last check that passed, and a trajectory stops there too.
+Invalid evaluations: pymunk never raises when a simulation blows up, and a
+glitch that stays finite (a creature shot through the floor) would score
+better than any gait. Every :data:`~gpdsl.world.guard.CHECK_EVERY` physics
+steps (and after the last) a :class:`~gpdsl.world.guard.Guard` checks the body
+against bounds scaled to the creature: non-finite or far-away values, a bone
+through the floor, a torn joint, more kinetic energy than the body can supply. A
+sensor that reads an infinite angle ends the evaluation the same way. A failed
+check ends the evaluation with ``exploded=True``, ``invalid`` naming the reason
+(a key of :data:`~gpdsl.world.guard.REASONS`), ``why`` saying what was seen,
+and ``fitness`` = :data:`PENALTY`, lower than any fitness a sane run can reach;
+``distance`` is then the displacement at the last check that passed, and a
+trajectory stops there too.
 
 Determinism: the same creature and controller give bit-identical results in one
 process and across processes: the world is built in declaration order, nothing
@@ -47,20 +49,15 @@ from gpdsl.syntax import ast as A
 from gpdsl.types import check_controller
 from gpdsl.world.actuators import poll_pending
 from gpdsl.world.build import FRAME_DT, World, build
+from gpdsl.world.guard import CHECK_EVERY, POSITION_BOUND, Guard
 from gpdsl.world.sensors import SensorKey, reader
 from gpdsl.world.trajectory import Recorder
 
 __all__ = ["evaluate", "simulate", "EvalResult", "CompiledLike", "PENALTY",
-           "POSITION_BOUND", "SPEED_BOUND", "CHECK_EVERY", "SEQUENCE_PERIOD"]
+           "POSITION_BOUND", "CHECK_EVERY", "SEQUENCE_PERIOD"]
 
-#: Fitness of an evaluation whose physics exploded.
+#: Fitness of an invalid evaluation (its physics exploded or glitched).
 PENALTY = -1.0e6
-#: cm from the origin; a sane ten-second animation stays far inside.
-POSITION_BOUND = 1.0e5
-#: cm/s (500 m/s), applied to each bone's kinetic energy (speed and spin).
-SPEED_BOUND = 5.0e4
-#: Physics steps between explosion checks (1/4 s; the last step is always checked).
-CHECK_EVERY = 30
 #: Seconds per op-code of a sequence that does not declare ``every``.
 SEQUENCE_PERIOD = 0.25
 
@@ -76,8 +73,11 @@ class CompiledLike(Protocol):
 
 @dataclass(frozen=True, slots=True)
 class EvalResult:
-    """The outcome of one evaluation. ``trajectory`` is None unless asked for
-    (format: :mod:`gpdsl.world.trajectory`)."""
+    """The outcome of one evaluation. ``exploded`` is true for every invalid
+    evaluation; ``invalid`` is then its reason (a key of
+    :data:`gpdsl.world.guard.REASONS`) and ``why`` what was seen, both None for a
+    valid one. ``trajectory`` is None unless asked for (format:
+    :mod:`gpdsl.world.trajectory`)."""
 
     fitness: float
     distance: float
@@ -87,12 +87,15 @@ class EvalResult:
     creature: str
     controller: str
     trajectory: dict[str, Any] | None = None
+    invalid: str | None = None
+    why: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {
             "creature": self.creature, "controller": self.controller,
             "fitness": self.fitness, "distance": self.distance,
-            "exploded": self.exploded, "seconds": self.seconds, "steps": self.steps,
+            "exploded": self.exploded, "invalid": self.invalid, "why": self.why,
+            "seconds": self.seconds, "steps": self.steps,
         }
         if self.trajectory is not None:
             out["trajectory"] = self.trajectory
@@ -110,38 +113,19 @@ def _tick_step(k: int, every: float, dt: float) -> int:
     return math.ceil(k * every / dt - 1e-9)
 
 
-def _checker(world: World) -> Callable[[], float | None]:
-    """A function giving the centre of mass's x, or None if the world has exploded.
-
-    pymunk's kinetic energy is ``m v^2 + I w^2`` (no half): a bone is too fast when
-    it exceeds ``m * SPEED_BOUND^2``, the energy of the bone moving at the speed
-    bound, which bounds its speed and its spin in one call.
-    """
-    parts = tuple((b.body, b.mass, b.mass * SPEED_BOUND * SPEED_BOUND) for b in world.bones)
-    total = sum(m for _, m, _ in parts)
-    bound = POSITION_BOUND
-
-    def check() -> float | None:
-        x = 0.0
-        for body, m, ke in parts:
-            p = body.position
-            # `not a <= b` is True for NaN as well
-            if not (abs(p.x) <= bound and abs(p.y) <= bound and body.kinetic_energy <= ke):
-                return None
-            x += m * p.x
-        return x / total
-
-    return check
-
-
 def simulate(world: World, controller: A.Controller | A.Sequence, *,
              compiled: CompiledLike | None = None, seconds: float | None = None,
-             trajectory: bool = False, absolute: bool = False) -> EvalResult:
+             trajectory: bool = False, absolute: bool = False,
+             strict: bool = False) -> EvalResult:
     """Play ``controller`` on a freshly built ``world`` and score it.
 
     ``compiled`` is the compiled form of a tree controller (compiled here with
     :func:`gpdsl.compile` when not given); it is ignored for sequences.
+    ``strict`` checks the world after every physics step instead of every
+    :data:`CHECK_EVERY` (about twice the cost): evolution confirms its best
+    individuals this way, so a glitch between two checks cannot make a best.
     """
+    every_check = 1 if strict else CHECK_EVERY
     creature = world.creature
     if seconds is None:
         seconds = creature.setting("duration")
@@ -187,8 +171,9 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
         per_step = every <= dt  # no period, or one shorter than a physics step
         codes, ncodes, moves = (), 0, []
 
-    check = _checker(world)
-    start = check()
+    guard = Guard(world)
+    check = guard.check
+    start = check(0.0)
     # A creature drawn beyond the position bound has exploded before it started.
     exploded = start is None
     start_x = 0.0 if start is None else start
@@ -202,7 +187,7 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
     next_tick = 0
     prev: tuple[int, ...] = world.states()
     last = n - 1
-    next_check = min(CHECK_EVERY - 1, last)
+    next_check = min(every_check - 1, last)
     done = 0
     i = -1
     try:
@@ -218,12 +203,12 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
                     poll_pending(world)
                 space_step(dt)
                 if i == next_check:
-                    x = check()
+                    x = check((i + 1) * dt)
                     if x is None:
                         exploded = True
                         break
                     good_x, good_t = x, (i + 1) * dt
-                    next_check = min(next_check + CHECK_EVERY, last)
+                    next_check = min(next_check + every_check, last)
                 if rec is not None and (i + 1) % substeps == 0:
                     rec.record((i + 1) * dt, op)
         else:
@@ -246,12 +231,12 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
                     poll_pending(world)
                 space_step(dt)
                 if i == next_check:
-                    x = check()
+                    x = check((i + 1) * dt)
                     if x is None:
                         exploded = True
                         break
                     good_x, good_t = x, (i + 1) * dt
-                    next_check = min(next_check + CHECK_EVERY, last)
+                    next_check = min(next_check + every_check, last)
                 if rec is not None and (i + 1) % substeps == 0:
                     rec.record((i + 1) * dt, op)
         done = i + 1
@@ -259,6 +244,8 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
         # Only non-finite physics gets here (an angle of inf has no remainder).
         exploded = True
         done = max(i, 0)
+        guard.reason = "exploded"
+        guard.why = f"a sensor read a non-finite value at {done * dt:.2f} s"
 
     if exploded:
         distance = good_x - start_x
@@ -269,12 +256,13 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
         distance = good_x - start_x
         fitness = abs(distance) if absolute else distance
     return EvalResult(fitness, distance, exploded, done * dt, done, creature.name,
-                      controller.name, rec.result() if rec is not None else None)
+                      controller.name, rec.result() if rec is not None else None,
+                      guard.reason if exploded else None, guard.why if exploded else None)
 
 
 def evaluate(creature: A.Creature, controller: A.Controller | A.Sequence,
              seconds: float | None = None, *, trajectory: bool = False,
-             absolute: bool = False) -> EvalResult:
+             absolute: bool = False, strict: bool = False) -> EvalResult:
     """Build ``creature``, play ``controller`` on it for ``seconds`` (default: the
     creature's ``duration`` setting, 10 s) and score it.
 
@@ -283,4 +271,4 @@ def evaluate(creature: A.Creature, controller: A.Controller | A.Sequence,
     """
     check_controller(controller, creature)
     return simulate(build(creature), controller, seconds=seconds, trajectory=trajectory,
-                    absolute=absolute)
+                    absolute=absolute, strict=strict)

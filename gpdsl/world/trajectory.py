@@ -10,7 +10,8 @@ page as text. Format ``gpdsl-trajectory/1``::
       "frame_dt": 1/60,                      # seconds between frames
       "bones": [{"name", "start": [x, y], "end": [x, y], "radius", "mass"}],
                                              # start/end are body-local (cm)
-      "joints": [{"name", "a": bone index, "b": bone index}],
+      "joints": [{"name", "a": bone index, "b": bone index,
+                  "at": [[x, y] local to a, [x, y] local to b]}],
       "components": [{"name", "kind", "states": [state names]} + geometry],
           # springs:  "a": [bone index, [x, y] local], "b": [...]
           # claws:    "bone": index, "at": [x, y] local
@@ -47,6 +48,14 @@ def _pt(p: tuple[float, float]) -> list[float]:
     return [float(p[0]), float(p[1])]
 
 
+def _joint(world: World, name: str) -> dict[str, Any]:
+    part = next(p for p in world.creature.parts(A.Joint) if p.name == name)
+    j = world.joints[world.joint_index[name]]
+    return {"name": name, "a": j.a, "b": j.b,
+            "at": [_pt(world.bones[j.a].local(part.a.where)),
+                   _pt(world.bones[j.b].local(part.b.where))]}
+
+
 class Recorder:
     """Collects frames of ``world``; :meth:`result` gives the trajectory dict."""
 
@@ -79,7 +88,7 @@ class Recorder:
             "frame_dt": FRAME_DT,
             "bones": [{"name": b.name, "start": _pt(b.local_start), "end": _pt(b.local_end),
                        "radius": b.radius, "mass": b.mass} for b in world.bones],
-            "joints": [{"name": j.name, "a": j.a, "b": j.b} for j in world.joints],
+            "joints": [_joint(world, j.name) for j in world.joints],
             "components": components,
             "codes": codes,
         }
