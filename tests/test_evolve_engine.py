@@ -17,10 +17,11 @@ import gpdsl
 import gpdsl.strategies as gs
 from gpdsl.evolution import rundir as R
 from gpdsl.evolution.breed import (
-    KEY_NAME, Individual, canonical, elite_order, next_generation, normalise, tournament,
+    KEY_NAME, REDRAWS, Individual, Tally, canonical, elite_order, next_generation, normalise,
+    tournament,
 )
 from gpdsl.evolution.engine import CACHE_GENERATIONS, evolve
-from gpdsl.evolution.options import Options
+from gpdsl.evolution.options import Options, default_every
 from gpdsl.genome.limits import controller_fits
 from gpdsl.syntax import ast as A
 from gpdsl.types import check_controller
@@ -54,7 +55,8 @@ def test_run_directory_has_every_file_of_the_layout(tree_run: Path) -> None:
     run = json.loads((tree_run / "run.json").read_text())
     assert run["format"] == "gpdsl-run/1" and run["creature"] == "walker"
     assert run["genome"] == "tree" and run["seed_controllers"] == ["trot"]
-    assert Options.from_json(run["options"]) == Options(population=12, generations=5, seed=3)
+    assert Options.from_json(run["options"]) == Options(population=12, generations=5, seed=3,
+                                                        every=default_every("tree"))
     assert (tree_run / "source.gp").read_text() == WALKER2
 
 
@@ -77,6 +79,15 @@ def test_generation_statistics_agree_with_the_populations(tree_run: Path) -> Non
         assert best.fitness == s["best"]
         assert s["evaluations"] + s["cache_hits"] == 12
         assert s["exploded"] == sum(m.exploded for m in members)
+        reasons = [e["invalid"] for e in lineage if "invalid" in e]
+        assert s["invalid"] == {r: reasons.count(r) for r in sorted(set(reasons))}
+        assert [m.invalid for m in members] == [e.get("invalid") for e in lineage]
+        for key in ("rejected", "mutations", "noop_mutations", "failed_crossovers",
+                    "copies"):
+            assert isinstance(s[key], int) and s[key] >= 0
+        assert s["noop_mutations"] <= s["mutations"]
+        if s["generation"] == 0:
+            assert s["mutations"] == s["copies"] == 0
         assert all(e["op"] in OPS for e in lineage)
 
 
@@ -218,7 +229,10 @@ def _generations(draw: st.DrawFn) -> tuple[A.Creature, list[Individual], Options
         tournament=draw(st.integers(1, 4)),
         crossover_rate=draw(st.sampled_from([0.0, 0.5, 1.0])),
         mutation_rate=draw(st.sampled_from([0.0, 0.5, 1.0])),
-        p_mut=draw(st.sampled_from([0.0, 0.1, 1.0])))
+        p_mut=draw(st.sampled_from([0.0, 0.1, 1.0])),
+        root_crossover=draw(st.booleans()), shared_cuts=draw(st.booleans()),
+        internal_cuts=draw(st.sampled_from([None, 0.9])), no_copies=draw(st.booleans()),
+        distinct_elites=draw(st.booleans()))
     return creature, pop, options, draw(st.integers(0, 2**32))
 
 
@@ -229,15 +243,32 @@ def test_next_generation_invariants(case: tuple[A.Creature, list[Individual], Op
     creature, pop, options, seed = case
     texts = [ind.text for ind in pop]
     names = [R.individual_name(1, i) for i in range(options.population)]
-    kids = next_generation(pop, creature, options, np.random.default_rng(seed), names)
+    tally = Tally()
+    kids = next_generation(pop, creature, options, np.random.default_rng(seed), names, tally)
     again = next_generation(pop, creature, options, np.random.default_rng(seed), names)
     assert [ind.text for ind in pop] == texts  # parents unchanged
     assert [(k.text, k.op, k.parents) for k in kids] == \
         [(k.text, k.op, k.parents) for k in again]  # same seed, same children
     assert [k.name for k in kids] == names
     order = elite_order(np.array([p.fitness for p in pop]))
-    for k, i in zip(kids[:options.elitism], order):
+    if options.distinct_elites:
+        # The fittest of each distinct genotype, best first, as many as there are.
+        firsts = []
+        for i in order:
+            if pop[i].text not in [pop[j].text for j in firsts]:
+                firsts.append(i)
+        order = firsts
+    elite_kids = [k for k in kids if k.op == "elite"]
+    assert len(elite_kids) == min(options.elitism, len(order))
+    for k, i in zip(elite_kids, order):
         assert k.op == "elite" and k.parents == (pop[i].name,) and k.text == pop[i].text
+    if options.distinct_elites:
+        assert len({k.text for k in elite_kids}) == len(elite_kids)
+    by_name = {p.name: p for p in pop}
+    offspring = [k for k in kids if k.op != "elite"]
+    assert tally.copies == sum(any(k.text == by_name[p].text for p in k.parents)
+                               for k in offspring)
+    assert 0 <= tally.noop_mutations <= tally.mutations
     parent_names = {p.name for p in pop}
     for k in kids:
         assert k.genotype.name == KEY_NAME and k.text == gpdsl.format(k.genotype)
@@ -248,7 +279,7 @@ def test_next_generation_invariants(case: tuple[A.Creature, list[Individual], Op
             assert k.op in ({"mutation"} if options.crossover_rate == 0 else
                             {"crossover", "crossover+mutation"} if options.crossover_rate == 1
                             else {"mutation", "crossover", "crossover+mutation"})
-            if options.mutation_rate == 0:
+            if options.mutation_rate == 0 and not options.no_copies:
                 assert k.op != "crossover+mutation"
 
 
@@ -269,9 +300,10 @@ def test_tournament_winner_is_the_fittest_contestant_first_drawn(
 @given(gs.creatures(max_bones=4).flatmap(lambda c: st.tuples(
     st.just(c), st.lists(gs.controllers(c, max_size=10) | gs.sequences(c), max_size=5),
     st.lists(st.floats(-1e6, 1e6) | st.just(-0.0), min_size=5, max_size=5),
-    st.lists(st.booleans(), min_size=5, max_size=5))))
+    st.lists(st.sampled_from([None, "exploded", "floor", "joint", "energy"]), min_size=5,
+             max_size=5))))
 def test_population_files_round_trip(case: tuple) -> None:
-    creature, genotypes, fitness, exploded = case
+    creature, genotypes, fitness, invalid = case
     with tempfile.TemporaryDirectory() as folder:
         root = Path(folder)
         (root / "population").mkdir()
@@ -283,7 +315,7 @@ def test_population_files_round_trip(case: tuple) -> None:
         for i, g in enumerate(genotypes):
             text = canonical(normalise(g, creature))
             blocks.append(R.population_block(text, R.individual_name(7, i), fitness[i],
-                                             exploded[i]))
+                                             invalid[i]))
         R.write_text(R.population_path(root, 7), "\n".join(blocks))
         module, members = R.load_generation(root, 7)
     assert module.creature(creature.name) == creature
@@ -293,7 +325,7 @@ def test_population_files_round_trip(case: tuple) -> None:
         assert normalise(m.genotype, creature) == normalise(g, creature)
         assert m.fitness == fitness[i] and math.copysign(1, m.fitness) == \
             math.copysign(1, fitness[i])
-        assert m.exploded == exploded[i]
+        assert m.invalid == invalid[i] and m.exploded == (invalid[i] is not None)
 
 
 @settings(max_examples=examples(200))
@@ -327,3 +359,69 @@ def test_gpdsl_evolve_is_the_engine(tmp_path: Path) -> None:
     result = gpdsl.evolve(program, "walker", "tree", out=tmp_path / "r",
                           workers=1, population=4, generations=2)
     assert result.generations == 2 and (tmp_path / "r" / "best.gp").is_file()
+
+
+# --- no-op mutations, copies and distinct elites ---------------------------------------
+
+def _population(creature: A.Creature, texts: list[str], fitness: list[float]
+                ) -> list[Individual]:
+    pop = []
+    for i, (text, f) in enumerate(zip(texts, fitness)):
+        decl = gpdsl.parse(text + "\n" + gpdsl.format(creature)).decls[0]
+        g = normalise(decl, creature)
+        pop.append(Individual(R.individual_name(0, i), g, canonical(g), "random", (),
+                              fitness=f))
+    return pop
+
+
+def test_noop_mutations_are_counted() -> None:
+    creature = _walker()
+    trot = gpdsl.format(gpdsl.parse(WALKER2).find("trot"))
+    pop = _population(creature, [trot] * 6, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+    names = [R.individual_name(1, i) for i in range(6)]
+    # p_mut 0: every mutation changes nothing; no crossover: every child is mutated.
+    chapter = Options(population=6, elitism=0, crossover_rate=0.0, p_mut=0.0)
+    tally = Tally()
+    kids = next_generation(pop, creature, chapter, np.random.default_rng(1), names, tally)
+    assert tally.mutations == 6 and tally.noop_mutations == 6 and tally.copies == 6
+    assert all(k.op == "mutation" and k.text == pop[0].text for k in kids)
+    # no_copies redraws each one REDRAWS times before it gives up.
+    tally = Tally()
+    next_generation(pop, creature, chapter.replace(no_copies=True),
+                    np.random.default_rng(1), names, tally)
+    assert tally.mutations == tally.noop_mutations == 6 * (1 + REDRAWS)
+
+
+def test_no_copies_makes_every_offspring_new() -> None:
+    creature = _walker()
+    module = gpdsl.parse(WALKER2)
+    trot = gpdsl.format(module.find("trot"))
+    pop = _population(creature, [trot] * 10, [float(i) for i in range(10)])
+    names = [R.individual_name(1, i) for i in range(10)]
+    options = Options(population=10, elitism=0, crossover_rate=0.5, p_mut=0.02)
+    copies = {False: 0, True: 0}
+    for flag in (False, True):
+        for seed in range(10):
+            tally = Tally()
+            kids = next_generation(pop, creature, options.replace(no_copies=flag),
+                                   np.random.default_rng(seed), names, tally)
+            copies[flag] += tally.copies
+            if flag:
+                assert all(k.text != pop[0].text for k in kids)
+    assert copies[False] > 10 and copies[True] == 0
+
+
+def test_distinct_elites_keep_the_runner_up() -> None:
+    creature = _walker()
+    module = gpdsl.parse(WALKER2)
+    trot = gpdsl.format(module.find("trot"))
+    other = trot.replace("-90.0", "-60.0")
+    pop = _population(creature, [trot, trot, other, trot], [9.0, 9.0, 5.0, 1.0])
+    names = [R.individual_name(1, i) for i in range(4)]
+    same = next_generation(pop, creature, Options(population=4, elitism=2),
+                           np.random.default_rng(0), names)
+    assert [k.text for k in same[:2]] == [pop[0].text, pop[0].text]
+    distinct = next_generation(pop, creature, Options(population=4, elitism=2,
+                                                      distinct_elites=True),
+                               np.random.default_rng(0), names)
+    assert [k.text for k in distinct[:2]] == [pop[0].text, pop[2].text]

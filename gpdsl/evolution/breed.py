@@ -38,7 +38,8 @@ from gpdsl.syntax import ast as A
 from gpdsl.syntax.printer import format
 
 __all__ = ["Individual", "KEY_NAME", "normalise", "canonical", "genotype_size",
-           "initial_population", "next_generation", "tournament", "elite_order"]
+           "initial_population", "next_generation", "tournament", "elite_order", "elites",
+           "Tally", "REDRAWS"]
 
 #: The fixed name genotypes carry in memory, in cache keys and on the wire.
 KEY_NAME = "genotype"
@@ -59,7 +60,11 @@ class Individual:
     parents: tuple[str, ...]
     seed_controller: str | None = None
     fitness: float = float("nan")
-    exploded: bool = False
+    invalid: str | None = None
+
+    @property
+    def exploded(self) -> bool:
+        return self.invalid is not None
 
 
 def normalise(genotype: Genotype, creature: A.Creature) -> Genotype:
@@ -119,21 +124,80 @@ def elite_order(fitness: np.ndarray) -> list[int]:
     return sorted(range(len(fitness)), key=lambda i: (-float(fitness[i]), i))
 
 
+def elites(previous: list[Individual], n: int, distinct: bool) -> list[int]:
+    """Indices of the ``n`` individuals elitism keeps: the fittest first; with
+    ``distinct``, skipping genotypes already kept (two copies of one genotype
+    in the elite slots keep one genotype twice and lose the runner-up)."""
+    fitness = np.array([ind.fitness for ind in previous], dtype=float)
+    order = elite_order(fitness)
+    if not distinct:
+        return order[:n]
+    kept: list[int] = []
+    seen: set[str] = set()  # membership only, never iterated
+    for i in order:
+        if len(kept) == n:
+            break
+        if previous[i].text not in seen:
+            seen.add(previous[i].text)
+            kept.append(i)
+    return kept
+
+
+#: Times a mutation that changed nothing is redrawn under ``no_copies``.
+REDRAWS = 8
+
+
+@dataclass(slots=True)
+class Tally:
+    """What breeding one generation did, for ``generations.jsonl``:
+    ``mutations`` mutation calls, ``noop_mutations`` of them that changed
+    nothing (redrawn under ``no_copies``), ``failed_crossovers`` crossovers
+    whose children were their parents unchanged, ``copies`` offspring identical
+    to a parent in the end (elites not counted)."""
+
+    mutations: int = 0
+    noop_mutations: int = 0
+    failed_crossovers: int = 0
+    copies: int = 0
+
+    def to_json(self) -> dict[str, int]:
+        return {"mutations": self.mutations, "noop_mutations": self.noop_mutations,
+                "failed_crossovers": self.failed_crossovers, "copies": self.copies}
+
+
 def next_generation(previous: list[Individual], creature: A.Creature, options: Options,
-                    rng: np.random.Generator, names: list[str]) -> list[Individual]:
+                    rng: np.random.Generator, names: list[str],
+                    tally: Tally | None = None) -> list[Individual]:
     """The next population from an evaluated one (see the module notes)."""
+    tally = tally if tally is not None else Tally()
     fitness = np.array([ind.fitness for ind in previous], dtype=float)
     n = options.population
     limits = options.limits
+    cuts = options.cuts
+    texts = {ind.name: ind.text for ind in previous}
     out: list[Individual] = []
-    for i in elite_order(fitness)[:options.elitism]:
+    for i in elites(previous, options.elitism, options.distinct_elites):
         p = previous[i]
         out.append(Individual(names[len(out)], p.genotype, p.text, "elite", (p.name,)))
 
-    def mutate(g: Genotype) -> Genotype:
+    def mutate_once(g: Genotype) -> Genotype:
+        tally.mutations += 1
         if isinstance(g, A.Sequence):
-            return mutate_sequence(g, rng, limits)
-        return mutate_controller(g, creature, rng, options.p_mut, limits)
+            child: Genotype = mutate_sequence(g, rng, limits)
+        else:
+            child = mutate_controller(g, creature, rng, options.p_mut, limits)
+        if child == g:
+            tally.noop_mutations += 1
+        return child
+
+    def mutate(g: Genotype) -> Genotype:
+        child = mutate_once(g)
+        if options.no_copies:
+            for _ in range(REDRAWS):
+                if child != g:
+                    break
+                child = mutate_once(g)
+        return child
 
     while len(out) < n:
         mom = previous[tournament(fitness, options.tournament, rng)]
@@ -146,11 +210,16 @@ def next_generation(previous: list[Individual], creature: A.Creature, options: O
                 pair = cross_sequences(mom.genotype, dad.genotype, rng, limits)
             else:
                 assert isinstance(dad.genotype, A.Controller)
-                pair = cross_controllers(mom.genotype, dad.genotype, rng, limits)
-            crossed: list[tuple[Genotype, tuple[str, ...]]] = [
-                (pair[0], (mom.name, dad.name)), (pair[1], (dad.name, mom.name))]
-            for kid, parents in crossed:
-                if rng.random() < options.mutation_rate:
+                pair = cross_controllers(mom.genotype, dad.genotype, rng, limits, cuts)
+            if pair[0] == mom.genotype and pair[1] == dad.genotype:
+                tally.failed_crossovers += 1
+            crossed: list[tuple[Genotype, tuple[str, ...], Individual, Individual]] = [
+                (pair[0], (mom.name, dad.name), mom, dad),
+                (pair[1], (dad.name, mom.name), dad, mom)]
+            for kid, parents, own, other in crossed:
+                # Under no_copies a child that is one of its parents is mutated.
+                copy = options.no_copies and (kid == own.genotype or kid == other.genotype)
+                if copy or rng.random() < options.mutation_rate:
                     made.append((mutate(kid), "crossover+mutation", parents))
                 else:
                     made.append((kid, "crossover", parents))
@@ -159,5 +228,8 @@ def next_generation(previous: list[Individual], creature: A.Creature, options: O
             made.append((mutate(dad.genotype), "mutation", (dad.name,)))
         for kid, op, parents in made:
             if len(out) < n:
-                out.append(_make(names[len(out)], kid, op, parents, creature))
+                ind = _make(names[len(out)], kid, op, parents, creature)
+                if any(ind.text == texts[name] for name in parents):
+                    tally.copies += 1
+                out.append(ind)
     return out

@@ -31,6 +31,9 @@ OPTION_FLAGS: dict[str, str] = {
     "max_depth": "--max-depth", "max_size": "--max-size", "max_length": "--max-length",
     "init_min_depth": "--init-min-depth", "init_max_depth": "--init-max-depth",
     "init_length": "--init-length", "seconds": "--seconds", "every": "--every",
+    "root_crossover": "--root-crossover", "shared_cuts": "--shared-cuts",
+    "internal_cuts": "--internal-cuts", "no_copies": "--no-copies",
+    "distinct_elites": "--distinct-elites",
 }
 
 
@@ -56,6 +59,10 @@ def _probability(text: str) -> float:
     return value
 
 
+def _internal(text: str) -> float | str:
+    return "uniform" if text == "uniform" else _probability(text)
+
+
 def _executor(text: str) -> str:
     from gpdsl.evolution.executors import parse_executor
 
@@ -66,7 +73,7 @@ def _executor(text: str) -> str:
 
 
 def register(subparsers: Any) -> None:
-    from gpdsl.evolution.options import Options
+    from gpdsl.evolution.options import DEFAULT_EVERY, Options
 
     d = Options()
     p = subparsers.add_parser(
@@ -95,8 +102,11 @@ def register(subparsers: Any) -> None:
                      help="simulated seconds per evaluation (default: the creature's "
                           "duration, 10 s)")
     run.add_argument("--every", type=seconds_arg, metavar="S",
-                     help="control period of random individuals (default: trees every "
-                          "physics step, sequences 0.25 s per op-code)")
+                     help="control period of random individuals: trees read their sensors "
+                          "every S seconds, sequences play one op-code per S seconds "
+                          f"(default: {DEFAULT_EVERY['tree']} s for trees, "
+                          f"{DEFAULT_EVERY['sequence']} s for sequences; a period below "
+                          "1/120 s reads every physics step)")
     ga = p.add_argument_group("genetic algorithm")
     ga.add_argument("--crossover-rate", type=_probability, metavar="P",
                     help=f"probability that a pair is crossed (default {d.crossover_rate})")
@@ -121,6 +131,34 @@ def register(subparsers: Any) -> None:
                     help=f"... to this depth (default {d.init_max_depth})")
     ga.add_argument("--init-length", type=_integer(1), metavar="N",
                     help=f"initial sequences have 1..N op-codes (default {d.init_length})")
+    on = {True: "on", False: "off"}
+    ga.add_argument("--root-crossover", action=argparse.BooleanOptionalAction, default=None,
+                    help="trees may also be cut above the root, exchanging a whole tree "
+                         f"(default {on[d.root_crossover]}; the chapter: off)")
+    ga.add_argument("--shared-cuts", action=argparse.BooleanOptionalAction, default=None,
+                    help="draw mom's cut among the types dad has too, instead of giving up "
+                         f"when dad has none (default {on[d.shared_cuts]}; the chapter: off)")
+    ga.add_argument("--internal-cuts", type=_internal, metavar="P|uniform",
+                    help="cut above an internal node with probability P, else above a leaf "
+                         "(Koza: 0.9); uniform: any edge alike (default "
+                         f"{'uniform' if d.internal_cuts is None else d.internal_cuts}; the "
+                         "chapter: uniform)")
+    copies = ga.add_mutually_exclusive_group()
+    copies.add_argument("--no-copies", action="store_const", const=True, dest="no_copies",
+                        help="redraw a mutation that changed nothing (up to 8 times) and "
+                             "mutate a crossed child identical to a parent, so offspring "
+                             "are not plain copies (default "
+                             f"{'--no-copies' if d.no_copies else '--allow-copies'})")
+    copies.add_argument("--allow-copies", action="store_const", const=False,
+                        dest="no_copies", help="the chapter's way: keep what mutation and "
+                        "crossover give, copies included")
+    ga.add_argument("--distinct-elites", action=argparse.BooleanOptionalAction,
+                    default=None, help="elitism keeps distinct genotypes (default "
+                    f"{on[d.distinct_elites]}; the chapter: off)")
+    ga.add_argument("--chapter", action="store_true",
+                    help="the seed chapter's exact operators: no root crossover, no shared "
+                         "cuts, uniform cuts, copies allowed, elites may repeat (options "
+                         "given beside it still apply)")
     ex = p.add_argument_group("execution (does not change the result)")
     ex.add_argument("--workers", type=_integer(1), metavar="N",
                     help="processes of the pool (default: the usable CPUs; 1 evaluates in "
@@ -141,7 +179,14 @@ def _flags(err: ValueError) -> str:
 
 
 def _given(args: argparse.Namespace) -> dict[str, Any]:
-    return {k: getattr(args, k) for k in OPTION_FLAGS if getattr(args, k) is not None}
+    from gpdsl.evolution.options import CHAPTER
+
+    given = {k: getattr(args, k) for k in OPTION_FLAGS if getattr(args, k, None) is not None}
+    if given.get("internal_cuts") == "uniform":
+        given["internal_cuts"] = None
+    if getattr(args, "chapter", False):
+        given = {**CHAPTER, **given}
+    return given
 
 
 def _check_resume(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:

@@ -50,10 +50,11 @@ import numpy as np
 from gpdsl.errors import DslError
 from gpdsl.evolution import rundir as R
 from gpdsl.evolution.breed import (
-    Individual, genotype_size, initial_population, next_generation, normalise,
+    Individual, Tally, elite_order, genotype_size, initial_population, next_generation,
+    normalise,
 )
 from gpdsl.evolution.executors import Evaluator, Result, open_evaluator
-from gpdsl.evolution.options import GENOMES, Options
+from gpdsl.evolution.options import GENOMES, Options, default_every
 from gpdsl.evolution.progress import NullReporter, Reporter, RichReporter
 from gpdsl.syntax import ast as A
 from gpdsl.syntax.printer import format
@@ -193,10 +194,28 @@ def _stats(g: int, pop: list[Individual]) -> dict[str, Any]:
     mean = math.fsum(f) / n  # fsum: exact, the same on every machine
     std = math.sqrt(math.fsum((x - mean) ** 2 for x in f) / n)
     top = max(range(n), key=lambda i: (f[i], -i))
+    reasons = collections.Counter(ind.invalid for ind in pop if ind.invalid is not None)
     return {"generation": g, "best": f[top], "mean": mean, "std": std, "min": min(f),
             "best_name": pop[top].name, "best_size": sizes[top],
             "mean_size": math.fsum(sizes) / n, "evaluations": 0, "cache_hits": 0,
-            "exploded": sum(ind.exploded for ind in pop)}
+            "exploded": sum(ind.exploded for ind in pop),
+            "invalid": {k: reasons[k] for k in sorted(reasons)}}
+
+
+def _tops(pop: list[Individual], k: int) -> list[int]:
+    """Indices of the ``k`` fittest valid individuals with distinct genotypes: the
+    ones evolution confirms with strict checks (they become elites and bests)."""
+    fitness = np.array([ind.fitness for ind in pop], dtype=float)
+    found: list[int] = []
+    seen: set[str] = set()  # membership only, never iterated
+    for i in elite_order(fitness):
+        if len(found) == k:
+            break
+        ind = pop[i]
+        if ind.invalid is None and ind.text not in seen:
+            seen.add(ind.text)
+            found.append(i)
+    return found
 
 
 class _Run:
@@ -213,6 +232,8 @@ class _Run:
             maxlen=CACHE_GENERATIONS)
         self.window_gens: collections.deque[int] = collections.deque(maxlen=CACHE_GENERATIONS)
         self.best: dict[str, Any] | None = None
+        # Digests of the genotypes strict checks confirmed valid (see confirm()).
+        self.confirmed: set[bytes] = set()  # membership only, never iterated
 
     # -- evaluation ---------------------------------------------------------------
     def _lookup(self, key: bytes) -> Result | None:
@@ -238,21 +259,58 @@ class _Run:
                                       self.reporter.advance)
         seconds = time.perf_counter() - t0
         fresh: dict[bytes, Result] = {}
-        for i, (fitness, exploded) in zip(todo, got):
+        for i, (fitness, invalid) in zip(todo, got):
             if not math.isfinite(fitness):  # never expected: the simulator scores blow-ups
                 from gpdsl.world.simulate import PENALTY
 
-                fitness, exploded = PENALTY, True
-            fresh[keys[i]] = (fitness, exploded)
+                fitness, invalid = PENALTY, "exploded"
+            fresh[keys[i]] = (fitness, invalid)
         entries: dict[bytes, Result] = {}
         for i, k in enumerate(keys):
             r = results[i] if results[i] is not None else fresh[k]
             assert r is not None
-            pop[i].fitness, pop[i].exploded = r
+            pop[i].fitness, pop[i].invalid = r
             entries[k] = r
         self.window.append(entries)
         self.window_gens.append(g)
         return len(todo), hits, seconds
+
+    def confirm(self, pop: list[Individual]) -> int:
+        """Replay the fittest individuals with strict checks (after every physics
+        step, :func:`gpdsl.world.simulate.simulate`) and reject the ones that
+        glitched between two of the regular checks: those score the penalty, in
+        this generation and in the cache. The fittest ``max(1, elitism)``
+        distinct valid genotypes are confirmed, redrawing after each rejection,
+        so elites and bests are always confirmed. Strict checks only read the
+        world, so a confirmed individual keeps its fitness exactly. Returns the
+        number rejected."""
+        from gpdsl.world.simulate import PENALTY
+
+        k = max(1, self.options.elitism)
+        rejected = 0
+        while True:
+            todo = [i for i in _tops(pop, k) if _digest(pop[i].text) not in self.confirmed]
+            if not todo:
+                return rejected
+            got = self.evaluator.evaluate([(pop[i].text, pop[i].genotype) for i in todo],
+                                          lambda n: None, strict=True)
+            for i, (_, invalid) in zip(todo, got):
+                key = _digest(pop[i].text)
+                if invalid is None:
+                    self.confirmed.add(key)
+                    continue
+                # Not remembered: if it comes back after the cache forgot it, its
+                # regular evaluation scores the glitch again and it is rejected again.
+                rejected += 1
+                for ind in pop:
+                    if ind.text == pop[i].text:
+                        ind.fitness, ind.invalid = PENALTY, invalid
+                self.window[-1][key] = (PENALTY, invalid)
+
+    def remember_confirmed(self, pop: list[Individual]) -> None:
+        """What :meth:`confirm` had confirmed in a generation read back on resume."""
+        for i in _tops(pop, max(1, self.options.elitism)):
+            self.confirmed.add(_digest(pop[i].text))
 
     # -- writing ------------------------------------------------------------------
     def _write_best(self, ind: Individual, g: int) -> None:
@@ -272,15 +330,15 @@ class _Run:
         if simple is not plain:
             # simplify is exact, so this always holds; checked so best.gp never lies.
             r = evaluate(c, simple, self.options.seconds)
-            if (r.fitness, r.exploded) != (ind.fitness, ind.exploded):  # pragma: no cover
+            if (r.fitness, r.invalid) != (ind.fitness, ind.invalid):  # pragma: no cover
                 simple, note = plain, "not simplified (the simplified form scored differently)"
         seconds = self.options.seconds or c.setting("duration")
         lead = [f"# fitness: {ind.fitness!r} (generation {g}, individual {ind.name}; "
                 f"{seconds!r} s evaluations)",
                 f"# evolved by gpdsl evolve ({self.genome} genome, seed "
                 f"{self.options.seed}); {note}"]
-        if ind.exploded:
-            lead.append(R.EXPLODED_COMMENT)
+        if ind.invalid is not None:
+            lead.append(R.invalid_comment(ind.invalid))
         if isinstance(simple, A.Controller):
             decl: Genotype = A.Controller(simple.name, simple.creature, simple.assigns,
                                           simple.every, leading=tuple(lead))
@@ -300,12 +358,14 @@ class _Run:
             for i, ind in enumerate(pop):
                 if i:
                     f.write("\n")
-                f.write(R.population_block(ind.text, ind.name, ind.fitness, ind.exploded))
+                f.write(R.population_block(ind.text, ind.name, ind.fitness, ind.invalid))
         with R.atomic_file(R.lineage_path(d, g)) as f:
             for ind in pop:
                 entry: dict[str, Any] = {"name": ind.name, "op": ind.op,
                                          "parents": list(ind.parents),
                                          "fitness": ind.fitness, "exploded": ind.exploded}
+                if ind.invalid is not None:
+                    entry["invalid"] = ind.invalid
                 if ind.seed_controller is not None:
                     entry["seed_controller"] = ind.seed_controller
                 f.write(R.dumps(entry) + "\n")
@@ -329,15 +389,19 @@ class _Run:
         for g in range(start, opts.generations):
             t0 = time.perf_counter()
             names = [R.individual_name(g, i) for i in range(opts.population)]
+            tally = Tally()
             if g == 0:
                 pop = initial_population(self.creature, self.genome, list(seeds), opts,
                                          self.rng, names)
             else:
                 assert pop is not None
-                pop = next_generation(pop, self.creature, opts, self.rng, names)
+                pop = next_generation(pop, self.creature, opts, self.rng, names, tally)
             evaluations, hits, eval_seconds = self.evaluate(g, pop)
+            rejected = self.confirm(pop)
             stats = _stats(g, pop)
             stats["evaluations"], stats["cache_hits"] = evaluations, hits
+            stats["rejected"] = rejected
+            stats.update(tally.to_json())
             rate = evaluations / eval_seconds if eval_seconds > 0 else 0.0
             timing = {"generation": g, "seconds": time.perf_counter() - t0,
                       "evaluation_seconds": eval_seconds, "evaluations": evaluations,
@@ -383,6 +447,8 @@ def evolve(file: str | os.PathLike[str] | A.Module, creature: str, genome: str =
     """
     opts = (options or Options()).replace(**option_values) if option_values else (
         options or Options())
+    if opts.every is None and genome in GENOMES:
+        opts = opts.replace(every=default_every(genome))
     seeds = list(seed_controllers)
     setup = prepare(file, creature, genome, seeds)
     if len(setup.seeds) > opts.population:
@@ -411,7 +477,7 @@ def _load_population(rundir: Path, g: int, creature: A.Creature) -> list[Individ
     for m in members:
         genotype = normalise(m.genotype, creature)
         pop.append(Individual(m.name, genotype, canonical(genotype), "", (),
-                              fitness=m.fitness, exploded=m.exploded))
+                              fitness=m.fitness, invalid=m.invalid))
     return pop
 
 
@@ -444,6 +510,7 @@ def resume(rundir: str | os.PathLike[str], *, generations: int | None = None,
     # Everything the checkpoint needs is read and checked before anything is changed.
     rng = np.random.default_rng(opts.seed)
     window: list[tuple[int, dict[bytes, Result]]] = []
+    window_pops: list[list[Individual]] = []
     pop: list[Individual] | None = None
     if checkpoint is not None:
         try:
@@ -453,7 +520,8 @@ def resume(rundir: str | os.PathLike[str], *, generations: int | None = None,
                              str(root / "checkpoint.json"), 0, 0) from None
         for g in range(max(0, done - CACHE_GENERATIONS + 1), done + 1):
             pop = _load_population(root, g, setup.creature)
-            window.append((g, {_digest(m.text): (m.fitness, m.exploded) for m in pop}))
+            window.append((g, {_digest(m.text): (m.fitness, m.invalid) for m in pop}))
+            window_pops.append(pop)
         assert pop is not None
         if [m.name for m in pop] != checkpoint["names"]:
             raise R.RunError(f"population/gen-{done:04d}.gp does not hold the "
@@ -475,9 +543,10 @@ def resume(rundir: str | os.PathLike[str], *, generations: int | None = None,
         state = _Run(root, setup.creature, setup.genome, opts, evaluator, reporter,
                      on_generation)
         state.rng = rng
-        for g, entries in window:
+        for (g, entries), members in zip(window, window_pops):
             state.window.append(entries)
             state.window_gens.append(g)
+            state.remember_confirmed(members)
         if checkpoint is not None:
             state.best = dict(checkpoint["best"])
         if done + 1 >= opts.generations:

@@ -43,10 +43,12 @@ from gpdsl.syntax.wire import encode
 __all__ = [
     "Result", "Evaluator", "InlineEvaluator", "ExecutorEvaluator", "open_evaluator",
     "evaluate_texts", "evaluate_wire", "usable_cpus", "batch_size", "parse_executor", "executor_label",
+    "connect_dask", "process_pool",
 ]
 
-#: (fitness, exploded) of one evaluation.
-Result = tuple[float, bool]
+#: (fitness, invalid) of one evaluation: ``invalid`` is None for a valid one, else
+#: the reason (a key of :data:`gpdsl.world.guard.REASONS`).
+Result = tuple[float, "str | None"]
 
 #: At most this many simulations per submitted task.
 MAX_BATCH = 8
@@ -99,7 +101,7 @@ def _is_sequence(text: str) -> bool:
 
 
 def evaluate_texts(creature_text: str, name: str, texts: Sequence[str],
-                   seconds: float | None) -> list[Result]:
+                   seconds: float | None, strict: bool = False) -> list[Result]:
     """Evaluate genotypes given as canonical source on the creature given as
     canonical source (the slower, grammar-parsed twin of :func:`evaluate_wire`,
     for callers that hold only source text)."""
@@ -113,14 +115,14 @@ def evaluate_texts(creature_text: str, name: str, texts: Sequence[str],
         source = text + "\n" + creature_text if _is_sequence(text) else text
         decl = parse(source, filename="<genotype>").decls[0]
         assert isinstance(decl, (A.Controller, A.Sequence))
-        r = evaluate(creature, decl, seconds)
-        out.append((r.fitness, r.exploded))
+        r = evaluate(creature, decl, seconds, strict=strict)
+        out.append((r.fitness, r.invalid))
     forget_compiled()
     return out
 
 
 def evaluate_wire(creature_text: str, name: str, wires: Sequence[str],
-                  seconds: float | None) -> list[Result]:
+                  seconds: float | None, strict: bool = False) -> list[Result]:
     """Evaluate genotypes given in the wire form (:func:`gpdsl.syntax.wire.encode`)
     on the creature given as canonical source: what every worker runs.
     Module-level, so any executor can ship it by reference."""
@@ -130,8 +132,8 @@ def evaluate_wire(creature_text: str, name: str, wires: Sequence[str],
     creature = _creature(creature_text, name)
     out: list[Result] = []
     for wire in wires:
-        r = evaluate(creature, decode(wire), seconds)
-        out.append((r.fitness, r.exploded))
+        r = evaluate(creature, decode(wire), seconds, strict=strict)
+        out.append((r.fitness, r.invalid))
     forget_compiled()
     return out
 
@@ -155,13 +157,13 @@ def _ignore_sigint() -> None:
 
 
 def _evaluate_asts(creature: A.Creature, genotypes: Sequence[A.Controller | A.Sequence],
-                   seconds: float | None) -> list[Result]:
+                   seconds: float | None, strict: bool = False) -> list[Result]:
     from gpdsl.world.simulate import evaluate
 
     out: list[Result] = []
     for g in genotypes:
-        r = evaluate(creature, g, seconds)
-        out.append((r.fitness, r.exploded))
+        r = evaluate(creature, g, seconds, strict=strict)
+        out.append((r.fitness, r.invalid))
     return out
 
 
@@ -174,9 +176,10 @@ class Evaluator(Protocol):
     description: str
 
     def evaluate(self, items: Sequence[tuple[str, A.Controller | A.Sequence]],
-                 done: Callable[[int], None]) -> list[Result]:
+                 done: Callable[[int], None], strict: bool = False) -> list[Result]:
         """``items`` are (canonical text, genotype) pairs; ``done(n)`` is called as
-        evaluations finish (from any thread)."""
+        evaluations finish (from any thread). ``strict`` checks the physics
+        every step (:func:`gpdsl.world.simulate.simulate`)."""
 
     def close(self) -> None: ...
 
@@ -192,10 +195,10 @@ class InlineEvaluator:
         self.description = "in-process"
 
     def evaluate(self, items: Sequence[tuple[str, A.Controller | A.Sequence]],
-                 done: Callable[[int], None]) -> list[Result]:
+                 done: Callable[[int], None], strict: bool = False) -> list[Result]:
         out: list[Result] = []
         for _, genotype in items:
-            out.extend(_evaluate_asts(self.creature, (genotype,), self.seconds))
+            out.extend(_evaluate_asts(self.creature, (genotype,), self.seconds, strict))
             done(1)
         forget_compiled()
         return out
@@ -249,9 +252,9 @@ class ExecutorEvaluator:
 
     def _submit(self, chunk: Sequence[tuple[str, A.Controller | A.Sequence]],
                 done: Callable[[int], None], claimed: Callable[[int], bool] | None = None,
-                index: int = -1) -> cf.Future[list[Result]]:
+                index: int = -1, strict: bool = False) -> cf.Future[list[Result]]:
         fut = self.executor.submit(evaluate_wire, self.creature_text, self.name,
-                                   [encode(g) for _, g in chunk], self.seconds)
+                                   [encode(g) for _, g in chunk], self.seconds, strict)
         n = len(chunk)
 
         def finished(_: cf.Future[list[Result]]) -> None:
@@ -263,7 +266,7 @@ class ExecutorEvaluator:
         return fut
 
     def evaluate(self, items: Sequence[tuple[str, A.Controller | A.Sequence]],
-                 done: Callable[[int], None]) -> list[Result]:
+                 done: Callable[[int], None], strict: bool = False) -> list[Result]:
         size = batch_size(len(items), self.workers, self._max_batch)
         batches = [items[i:i + size] for i in range(0, len(items), size)]
         results: list[list[Result] | None] = [None] * len(batches)
@@ -271,12 +274,13 @@ class ExecutorEvaluator:
         try:
             if not self._share:
                 for i, chunk in enumerate(batches):
-                    futures[i] = self._submit(chunk, done)
+                    futures[i] = self._submit(chunk, done, strict=strict)
             else:
-                self._share_work(batches, results, futures, done)
+                self._share_work(batches, results, futures, done, strict)
             for i, fut in futures.items():
                 if results[i] is None:
-                    results[i] = [(float(f), bool(e)) for f, e in fut.result()]
+                    results[i] = [(float(f), None if e is None else str(e))
+                                  for f, e in fut.result()]
         except BaseException:
             for fut in futures.values():
                 fut.cancel()
@@ -291,7 +295,7 @@ class ExecutorEvaluator:
     def _share_work(self, batches: list[Sequence[tuple[str, A.Controller | A.Sequence]]],
                     results: list[list[Result] | None],
                     futures: dict[int, cf.Future[list[Result]]],
-                    done: Callable[[int], None]) -> None:
+                    done: Callable[[int], None], strict: bool = False) -> None:
         """Evaluate batches from the back here while the pool takes them from the
         front, then take over unfinished pool batches (see the class notes)."""
         queue = collections.deque(range(len(batches)))
@@ -309,11 +313,11 @@ class ExecutorEvaluator:
         def top_up() -> None:
             while queue and sum(not f.done() for f in futures.values()) < depth:
                 i = queue.popleft()
-                futures[i] = self._submit(batches[i], done, claim, i)
+                futures[i] = self._submit(batches[i], done, claim, i, strict)
 
         def here(i: int) -> None:
             results[i] = _evaluate_asts(self.creature, [g for _, g in batches[i]],
-                                        self.seconds)
+                                        self.seconds, strict)
             if claim(i):
                 done(len(batches[i]))
 
@@ -355,7 +359,10 @@ def parse_executor(text: str) -> str:
     raise ValueError(f"unknown executor {text!r}; expected 'process' or dask://HOST:PORT")
 
 
-def _dask(address: str, creature: A.Creature, seconds: float | None) -> ExecutorEvaluator:
+def connect_dask(address: str) -> tuple[cf.Executor, int, str, Callable[[], None]]:
+    """Connect to the Dask scheduler at ``address`` (``dask://HOST:PORT``): its
+    executor, its worker threads, a description and a function that closes the
+    client. A :class:`RunError` when it cannot."""
     try:
         from dask.distributed import Client
     except ImportError:  # pragma: no cover - dask is in the test extra
@@ -375,9 +382,23 @@ def _dask(address: str, creature: A.Creature, seconds: float | None) -> Executor
         raise RunError(f"cannot connect to the Dask scheduler at {tcp}: {err}",
                        address, 0, 0) from None
     threads = sum(client.nthreads().values())
-    return ExecutorEvaluator(client.get_executor(pure=False), creature, seconds,
-                             max(1, threads), f"dask {tcp} ({threads} threads)",
-                             owned=False, closer=client.close)
+    return (client.get_executor(pure=False), max(1, threads),
+            f"dask {tcp} ({threads} threads)", client.close)
+
+
+def _dask(address: str, creature: A.Creature, seconds: float | None) -> ExecutorEvaluator:
+    executor, threads, description, closer = connect_dask(address)
+    return ExecutorEvaluator(executor, creature, seconds, threads, description,
+                             owned=False, closer=closer)
+
+
+def process_pool(workers: int) -> cf.ProcessPoolExecutor:
+    """A pool of ``workers`` processes for evaluations: started with *spawn* (a
+    fork would copy the parent's threads and locks, the progress bar's among
+    them), ignoring Ctrl-C (the parent shuts it down)."""
+    return cf.ProcessPoolExecutor(max_workers=workers,
+                                  mp_context=multiprocessing.get_context("spawn"),
+                                  initializer=_ignore_sigint)
 
 
 def open_evaluator(creature: A.Creature, seconds: float | None, *,
@@ -407,9 +428,7 @@ def open_evaluator(creature: A.Creature, seconds: float | None, *,
             raise ValueError(f"workers must be at least 1, found {n}")
         if n == 1:
             return InlineEvaluator(creature, seconds)
-        pool = cf.ProcessPoolExecutor(max_workers=n - 1,
-                                      mp_context=multiprocessing.get_context("spawn"),
-                                      initializer=_ignore_sigint)
+        pool = process_pool(n - 1)
         return ExecutorEvaluator(pool, creature, seconds, n,
                                  f"{n} processes (this one and a pool of {n - 1})",
                                  owned=True, share=True, max_batch=LOCAL_BATCH)

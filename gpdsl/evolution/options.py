@@ -36,10 +36,27 @@ from collections.abc import Callable
 from typing import Any
 
 from gpdsl.genome.limits import Limits
+from gpdsl.genome.tree import Cuts
 
-__all__ = ["Options", "OptionError", "GENOMES"]
+__all__ = ["Options", "OptionError", "GENOMES", "CHAPTER", "default_every"]
 
 GENOMES = ("tree", "sequence")
+
+#: The variation options at the seed chapter's exact behaviour (``--chapter``),
+#: which is also what a run directory of gpdsl 0.1, written before they
+#: existed, is read back with.
+CHAPTER: dict[str, Any] = {
+    "root_crossover": False, "shared_cuts": False, "internal_cuts": None,
+    "no_copies": False, "distinct_elites": False,
+}
+
+#: Control period of random individuals when ``every`` is not given, by genome.
+DEFAULT_EVERY: dict[str, float] = {"tree": 0.2, "sequence": 0.25}
+
+
+def default_every(genome: str) -> float:
+    """The control period a run of ``genome`` gets when ``every`` is not given."""
+    return DEFAULT_EVERY[genome]
 
 
 class OptionError(ValueError):
@@ -101,6 +118,11 @@ class Options:
     init_length: int = 32
     seconds: float | None = None
     every: float | None = None
+    root_crossover: bool = False
+    shared_cuts: bool = False
+    internal_cuts: float | None = None
+    no_copies: bool = False
+    distinct_elites: bool = False
 
     def __post_init__(self) -> None:
         _int("population", self.population, 1, 9999)  # names have four digits
@@ -130,6 +152,13 @@ class Options:
                               a=self.init_length, b=self.max_length)
         _seconds("seconds", self.seconds)
         _seconds("every", self.every)
+        for key in ("root_crossover", "shared_cuts", "no_copies", "distinct_elites"):
+            if not isinstance(getattr(self, key), bool):
+                raise OptionError(f"{{{key}}} must be true or false, found {{v!r}}",
+                                  v=getattr(self, key))
+        if self.internal_cuts is not None:
+            _rate("internal_cuts", self.internal_cuts)
+            object.__setattr__(self, "internal_cuts", float(self.internal_cuts))
         for key in ("seconds", "every"):
             value = getattr(self, key)
             if value is not None:
@@ -138,6 +167,10 @@ class Options:
     @property
     def limits(self) -> Limits:
         return Limits(self.max_depth, self.max_size, self.max_length)
+
+    @property
+    def cuts(self) -> Cuts:
+        return Cuts(self.root_crossover, self.shared_cuts, self.internal_cuts)
 
     def to_json(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -149,6 +182,8 @@ class Options:
         if not isinstance(data, dict):
             raise ValueError("options must be a JSON object")
         names = {f.name for f in dataclasses.fields(cls)}
+        # Written before the variation options existed: the chapter's behaviour.
+        data = {**{k: v for k, v in CHAPTER.items() if k not in data}, **data}
         unknown = sorted(set(data) - names)
         missing = sorted(names - set(data))
         if unknown or missing:

@@ -36,13 +36,16 @@ __all__ = [
     "FORMAT", "CHECKPOINT_FORMAT", "TMP_PREFIX", "DIR_MODE", "RunError", "Member",
     "individual_name", "population_path", "lineage_path", "write_text", "atomic_file",
     "read_json", "read_lines", "write_lines", "read_run", "read_checkpoint", "is_run",
-    "population_block", "parse_fitness", "load_generation", "best_of", "clean_stale",
+    "population_block", "invalid_comment", "parse_fitness", "load_generation", "best_of", "clean_stale",
 ]
 
 FORMAT = "gpdsl-run/1"
 CHECKPOINT_FORMAT = "gpdsl-checkpoint/1"
 #: Temporary files start with this; a resumed run deletes the ones a kill left.
 FITNESS_COMMENT = "# fitness: "
+#: ``# invalid: REASON`` marks an invalid evaluation (a key of
+#: gpdsl.world.guard.REASONS); runs of gpdsl 0.1 wrote ``# exploded``.
+INVALID_COMMENT = "# invalid: "
 EXPLODED_COMMENT = "# exploded"
 
 
@@ -58,7 +61,12 @@ class Member:
     name: str
     genotype: A.Controller | A.Sequence
     fitness: float
-    exploded: bool
+    invalid: str | None = None
+
+    @property
+    def exploded(self) -> bool:
+        """Whether the evaluation was invalid, whatever the reason."""
+        return self.invalid is not None
 
 
 def individual_name(generation: int, index: int) -> str:
@@ -182,7 +190,11 @@ def read_checkpoint(rundir: Path) -> dict[str, Any] | None:
 
 # --- populations ----------------------------------------------------------------------
 
-def population_block(text: str, name: str, fitness: float, exploded: bool) -> str:
+def invalid_comment(invalid: str) -> str:
+    return INVALID_COMMENT + invalid
+
+
+def population_block(text: str, name: str, fitness: float, invalid: str | None) -> str:
     """One individual of ``population/gen-NNNN.gp``: its fitness comment(s), then
     its canonical source. ``text`` is the canonical source under any name (the
     engine keeps it under a fixed name as its cache key); the header gets ``name``.
@@ -190,15 +202,21 @@ def population_block(text: str, name: str, fitness: float, exploded: bool) -> st
     keyword, _, rest = text.partition(" ")
     _, _, rest = rest.partition(" ")  # drop the old name
     head = f"{FITNESS_COMMENT}{fitness!r}\n"
-    if exploded:
-        head += EXPLODED_COMMENT + "\n"
+    if invalid is not None:
+        head += invalid_comment(invalid) + "\n"
     return f"{head}{keyword} {name} {rest}"
 
 
-def parse_fitness(leading: tuple[str, ...], where: str) -> tuple[float, bool]:
-    """The fitness and exploded flag from an individual's leading comments."""
+def parse_fitness(leading: tuple[str, ...], where: str) -> tuple[float, str | None]:
+    """The fitness and the invalid reason (None when valid) from an individual's
+    leading comments."""
     fitness: float | None = None
+    invalid: str | None = None
     for line in leading:
+        if line.startswith(INVALID_COMMENT):
+            invalid = line[len(INVALID_COMMENT):].strip() or "exploded"
+        elif line.strip() == EXPLODED_COMMENT:
+            invalid = "exploded"
         if line.startswith(FITNESS_COMMENT):
             words = line[len(FITNESS_COMMENT):].split()
             word = words[0] if words else ""
@@ -208,7 +226,7 @@ def parse_fitness(leading: tuple[str, ...], where: str) -> tuple[float, bool]:
                 raise RunError(f"malformed fitness comment {line!r}", where, 0, 0) from None
     if fitness is None:
         raise RunError("an individual without a '# fitness:' comment", where, 0, 0)
-    return fitness, EXPLODED_COMMENT in leading
+    return fitness, invalid
 
 
 def _source(rundir: Path) -> tuple[dict[str, Any], A.Creature]:
@@ -249,8 +267,8 @@ def load_generation(rundir: str | os.PathLike[str], generation: int
     members = []
     for decl in module.decls:
         if isinstance(decl, (A.Controller, A.Sequence)):
-            fitness, exploded = parse_fitness(decl.leading, f"{path}:{decl.name}")
-            members.append(Member(decl.name, decl, fitness, exploded))
+            fitness, invalid = parse_fitness(decl.leading, f"{path}:{decl.name}")
+            members.append(Member(decl.name, decl, fitness, invalid))
     return module, members
 
 
@@ -281,8 +299,8 @@ def best_of(rundir: str | os.PathLike[str], generation: int | None = None
     decl = module.find("best")
     if not isinstance(decl, (A.Controller, A.Sequence)):
         raise RunError("best.gp has no controller named 'best'", str(path), 0, 0)
-    fitness, exploded = parse_fitness(decl.leading, str(path))
-    return module, Member("best", decl, fitness, exploded)
+    fitness, invalid = parse_fitness(decl.leading, str(path))
+    return module, Member("best", decl, fitness, invalid)
 
 
 def clean_stale(rundir: Path, done: int) -> None:

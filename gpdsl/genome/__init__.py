@@ -17,14 +17,15 @@ from gpdsl.genome.generate import (
 from gpdsl.genome.limits import DEFAULT_LIMITS, Limits
 from gpdsl.genome.sequence import cross_sequences, mutate_sequence, random_code
 from gpdsl.genome.tree import (
-    cross_controllers, cross_trees, crossover_points, mutate_controller, mutate_tree,
+    CHAPTER_CUTS, Cuts, cross_controllers, cross_trees, crossover_points, mutate_controller,
+    mutate_tree,
 )
 
 __all__ = [
     "Limits", "DEFAULT_LIMITS",
     "cross_sequences", "mutate_sequence", "random_code",
     "cross_trees", "cross_controllers", "crossover_points", "mutate_tree",
-    "mutate_controller",
+    "mutate_controller", "Cuts", "CHAPTER_CUTS",
     "random_tree", "random_controller", "random_sequence", "ramped_half_and_half",
     "random_constant",
 ]

@@ -15,6 +15,9 @@ children. Every pass is iterative: trees may be thousands of levels deep.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass
+
 import numpy as np
 
 from gpdsl.genome.generate import random_constant
@@ -24,8 +27,45 @@ from gpdsl.syntax.ast import Path, Type
 
 __all__ = [
     "cross_trees", "cross_controllers", "crossover_points", "mutate_tree",
-    "mutate_controller",
+    "mutate_controller", "Cuts", "CHAPTER_CUTS",
 ]
+
+
+@dataclass(frozen=True, slots=True)
+class Cuts:
+    """Where tree crossover may cut: the chapter's rule (the default) and three
+    variants, each measured in ``docs/experiments.md``.
+
+    ``root``
+        The edge above the root is a cut point too. Cutting mom there grafts her
+        whole tree into dad (and makes dad's subtree bro's whole tree), so the
+        kind of a component's root can change, and a one-node tree takes part
+        in crossover at all. The chapter's Figure 6.5 never cuts there.
+    ``shared``
+        Mom's cut is drawn among her edges whose type dad has an edge of, so a
+        crossover gives up only when the two trees share no type at all (DEAP's
+        ``cxOnePoint`` picks a common type first, too). The chapter draws mom's
+        edge first and gives up when dad has none of its type.
+    ``internal``
+        Koza's bias (1992, 6.4): with this probability a cut is drawn among the
+        internal (function) nodes, else among the leaves, for mom and then
+        among dad's compatible edges; ``None`` draws uniformly over edges, as
+        the chapter does. Uniform cuts land on a leaf about two times in three,
+        which mostly swaps one constant or sensor for another.
+    """
+
+    root: bool = False
+    shared: bool = False
+    internal: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.internal is not None and not 0.0 <= self.internal <= 1.0:
+            raise ValueError(f"internal must be a probability or None, found "
+                             f"{self.internal!r}")
+
+
+#: The chapter's crossover points: any edge below the root, mom's first.
+CHAPTER_CUTS = Cuts()
 
 
 # --- crossover ------------------------------------------------------------------
@@ -68,33 +108,66 @@ def _path(parent: list[int], slot: list[int], k: int) -> Path:
     return tuple(reversed(steps))
 
 
-def crossover_points(mom: A.Expr, dad: A.Expr, rng: np.random.Generator
-                     ) -> tuple[Path, Path] | None:
+def _pick(candidates: Sequence[int], nodes: list[A.Expr], rng: np.random.Generator,
+          internal: float | None) -> int:
+    """One of ``candidates`` (indices into ``nodes``): uniformly, or with Koza's
+    bias towards internal nodes (see :class:`Cuts`)."""
+    if internal is not None:
+        inner = [k for k in candidates if nodes[k].children]
+        if inner and len(inner) < len(candidates):
+            if rng.random() < internal:
+                candidates = inner
+            else:
+                candidates = [k for k in candidates if not nodes[k].children]
+    return candidates[int(rng.integers(len(candidates)))]
+
+
+def crossover_points(mom: A.Expr, dad: A.Expr, rng: np.random.Generator,
+                     cuts: Cuts = CHAPTER_CUTS) -> tuple[Path, Path] | None:
     """The cut of :func:`cross_trees`: ``(mom_path, dad_path)``, or None.
 
     An *edge* is the link from a node to its parent, so every node but the root
-    has one and is named by its (non-empty) path; the root is never cut, as in
-    the chapter's Figure 6.5, which keeps every child's root, and so its type,
-    that of its parent. First an edge of ``mom`` is drawn uniformly; then,
-    among all edges of ``dad`` whose subtree has the same type as mom's, one is
-    drawn uniformly. None when ``mom`` is a lone node (it has no edge) or
-    ``dad`` has no compatible edge.
+    has one and is named by its (non-empty) path. With the chapter's cuts (the
+    default) the root is never cut, as in Figure 6.5, which keeps every child's
+    root, and so its type, that of its parent. First an edge of ``mom`` is drawn
+    uniformly; then, among all edges of ``dad`` whose subtree has the same type
+    as mom's, one is drawn uniformly. None when ``mom`` is a lone node (it has
+    no edge) or ``dad`` has no compatible edge. ``cuts`` selects the variants
+    of :class:`Cuts` (with ``root``, the root's path is ``()``).
     """
     m_nodes, m_parent, m_slot, m_types = _index(mom)
-    if len(m_nodes) < 2:
+    if cuts == CHAPTER_CUTS:
+        # The chapter's rule, drawn exactly as gpdsl 0.1 drew it (runs resume).
+        if len(m_nodes) < 2:
+            return None
+        km = int(rng.integers(1, len(m_nodes)))
+        want = m_types[km]
+        _, d_parent, d_slot, d_types = _index(dad)
+        compatible = [k for k in range(1, len(d_types)) if d_types[k] is want]
+        if not compatible:
+            return None
+        kd = compatible[int(rng.integers(len(compatible)))]
+        return _path(m_parent, m_slot, km), _path(d_parent, d_slot, kd)
+    first = 0 if cuts.root else 1
+    d_nodes, d_parent, d_slot, d_types = _index(dad)
+    mine: Sequence[int] = range(first, len(m_nodes))
+    if cuts.shared:
+        theirs = set(d_types[first:])
+        mine = [k for k in mine if m_types[k] in theirs]
+    if not mine:
         return None
-    km = int(rng.integers(1, len(m_nodes)))
+    km = _pick(mine, m_nodes, rng, cuts.internal)
     want = m_types[km]
-    _, d_parent, d_slot, d_types = _index(dad)
-    compatible = [k for k in range(1, len(d_types)) if d_types[k] is want]
+    compatible = [k for k in range(first, len(d_types)) if d_types[k] is want]
     if not compatible:
         return None
-    kd = compatible[int(rng.integers(len(compatible)))]
+    kd = _pick(compatible, d_nodes, rng, cuts.internal)
     return _path(m_parent, m_slot, km), _path(d_parent, d_slot, kd)
 
 
 def cross_trees(mom: A.Expr, dad: A.Expr, rng: np.random.Generator,
-                limits: Limits = DEFAULT_LIMITS) -> tuple[A.Expr, A.Expr]:
+                limits: Limits = DEFAULT_LIMITS, cuts: Cuts = CHAPTER_CUTS
+                ) -> tuple[A.Expr, A.Expr]:
     """Typed one-point crossover of two trees (6.3.2, Figure 6.5): ``(bro, sis)``.
 
     The subtrees below the edges :func:`crossover_points` picks are swapped:
@@ -104,9 +177,10 @@ def cross_trees(mom: A.Expr, dad: A.Expr, rng: np.random.Generator,
     edge the children are the parents themselves (unchanged copies).
 
     A child over ``limits`` (depth or size) is replaced by its corresponding
-    parent: ``bro`` by ``mom``, ``sis`` by ``dad``.
+    parent: ``bro`` by ``mom``, ``sis`` by ``dad``. ``cuts`` chooses where the
+    trees may be cut (:class:`Cuts`).
     """
-    cut = crossover_points(mom, dad, rng)
+    cut = crossover_points(mom, dad, rng, cuts)
     if cut is None:
         return mom, dad
     pm, pd = cut
@@ -131,7 +205,8 @@ def _same_components(mom: A.Controller, dad: A.Controller) -> dict[str, A.Expr]:
 
 
 def cross_controllers(mom: A.Controller, dad: A.Controller, rng: np.random.Generator,
-                      limits: Limits = DEFAULT_LIMITS) -> tuple[A.Controller, A.Controller]:
+                      limits: Limits = DEFAULT_LIMITS, cuts: Cuts = CHAPTER_CUTS
+                      ) -> tuple[A.Controller, A.Controller]:
     """CrossControllers, the chapter's Algorithm 4: for each active component,
     :func:`cross_trees` of mom's and dad's trees *for that component only*
     (trees of different components are never mixed). Components are taken in
@@ -144,7 +219,7 @@ def cross_controllers(mom: A.Controller, dad: A.Controller, rng: np.random.Gener
     sis_trees: dict[str, A.Expr] = {}
     for a in mom.assigns:
         bro_trees[a.target], sis_trees[a.target] = cross_trees(
-            a.expr, dad_trees[a.target], rng, limits)
+            a.expr, dad_trees[a.target], rng, limits, cuts)
     bro = A.Controller(mom.name, mom.creature,
                        tuple(A.Assign(a.target, bro_trees[a.target]) for a in mom.assigns),
                        mom.every)
