@@ -32,6 +32,7 @@ _COMMAND_MODULES = (
     "gpdsl.world.command",
     "gpdsl.evolution.command",
     "gpdsl.show.command",
+    "gpdsl.experiment.command",
 )
 
 

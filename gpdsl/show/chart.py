@@ -17,7 +17,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-__all__ = ["Series", "line_chart", "nice_ticks"]
+__all__ = ["Series", "Band", "line_chart", "nice_ticks"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -27,6 +27,16 @@ class Series:
     color: str
     dash: str | None = None  # an SVG stroke-dasharray
     width: float = 2.0
+
+
+@dataclass(frozen=True, slots=True)
+class Band:
+    """A shaded band between two curves (a spread: quartiles, mean ± std)."""
+
+    lower: Sequence[float]
+    upper: Sequence[float]
+    color: str
+    label: str = "mean ± std"
 
 
 def nice_ticks(lo: float, hi: float, count: int = 5) -> list[float]:
@@ -62,16 +72,18 @@ def line_chart(xs: Sequence[float], series: Sequence[Series], *, title: str,
                band: tuple[Sequence[float], Sequence[float], str] | None = None,
                clip_below: float | None = None, include_zero: bool = False,
                width: int = 620, height: int = 260,
-               chart_id: str = "chart") -> str:
-    """An ``<svg>`` with one polyline per series, an optional shaded band
-    (lower values, upper values, colour), axes, ticks and a legend. The y axis
-    spans the values above ``clip_below`` (and 0 with ``include_zero``)."""
+               chart_id: str = "chart", bands: Sequence[Band] = ()) -> str:
+    """An ``<svg>`` with one polyline per series, optional shaded bands (``band``
+    is one as lower values, upper values, colour; ``bands`` any number), axes,
+    ticks and a legend. The y axis spans the values above ``clip_below`` (and 0
+    with ``include_zero``)."""
     e = html.escape
     left, right, top, bottom = 64, 16, 30, 42
     pw, ph = width - left - right, height - top - bottom
+    all_bands = list(bands) + ([Band(band[0], band[1], band[2])] if band is not None else [])
     pool = [v for s in series for v in s.values]
-    if band is not None:
-        pool += list(band[0]) + list(band[1])
+    for b in all_bands:
+        pool += list(b.lower) + list(b.upper)
     shown = [v for v in pool if math.isfinite(v) and (clip_below is None or v > clip_below)]
     clipped = len(shown) < len([v for v in pool if math.isfinite(v)])
     lo, hi = (min(shown), max(shown)) if shown else (0.0, 1.0)
@@ -114,12 +126,12 @@ def line_chart(xs: Sequence[float], series: Sequence[Series], *, title: str,
                  f'font-size="12">{e(xlabel)}</text>')
     parts.append(f'<text transform="translate(14 {top + ph / 2:.1f}) rotate(-90)" '
                  f'text-anchor="middle" font-size="12">{e(ylabel)}</text>')
-    if band is not None and xs:
-        lower, upper, color = band
-        pts = [f"{px(x):.1f},{py(v):.1f}" for x, v in zip(xs, upper)]
-        pts += [f"{px(x):.1f},{py(v):.1f}" for x, v in reversed(list(zip(xs, lower)))]
-        parts.append(f'<polygon class="gp-band" points="{" ".join(pts)}" fill="{e(color)}" '
-                     f'fill-opacity="0.25" stroke="none"/>')
+    for b in all_bands if xs else ():
+        pts = [f"{px(x):.1f},{py(v):.1f}" for x, v in zip(xs, b.upper)]
+        pts += [f"{px(x):.1f},{py(v):.1f}" for x, v in reversed(list(zip(xs, b.lower)))]
+        opacity = 0.25 if len(all_bands) == 1 else 0.15
+        parts.append(f'<polygon class="gp-band" points="{" ".join(pts)}" '
+                     f'fill="{e(b.color)}" fill-opacity="{opacity}" stroke="none"/>')
     for s in series:
         line = " ".join(f"{px(x):.1f},{py(v):.1f}" for x, v in zip(xs, s.values))
         dash = f' stroke-dasharray="{e(s.dash)}"' if s.dash else ""
@@ -136,11 +148,13 @@ def line_chart(xs: Sequence[float], series: Sequence[Series], *, title: str,
         parts.append(f'<line x1="{x}" x2="{x + 22}" y1="16" y2="16" stroke="{e(s.color)}" '
                      f'stroke-width="{s.width}"{dash}/>')
         parts.append(f'<text x="{x + 27}" y="20" font-size="12">{e(s.name)}</text>')
-    if band is not None:
+    if all_bands:
         x = lx + len(legend) * 120
-        parts.append(f'<rect x="{x}" y="10" width="22" height="12" fill="{e(band[2])}" '
+        color = all_bands[0].color if len(all_bands) == 1 else "#8d99ae"
+        parts.append(f'<rect x="{x}" y="10" width="22" height="12" fill="{e(color)}" '
                      f'fill-opacity="0.25"/>')
-        parts.append(f'<text x="{x + 27}" y="20" font-size="12">mean ± std</text>')
+        parts.append(f'<text x="{x + 27}" y="20" font-size="12">'
+                     f'{e(all_bands[0].label)}</text>')
     if clipped:
         parts.append(f'<text x="{left + pw - 4}" y="{top + ph - 6}" text-anchor="end" '
                      f'font-size="11" fill="#c1121f">values below {e(_fmt(y0))} (explosion '

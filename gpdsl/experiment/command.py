@@ -1,0 +1,104 @@
+"""``gpdsl experiment``: run an experiment file's grid of runs and summarise it.
+
+::
+
+    gpdsl experiment FILE.toml [--out DIR] [--workers N] [--executor ...]
+                               [--parallel K] [--summary-only] [-q]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+__all__ = ["register"]
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, found {value}")
+    return value
+
+
+def _executor(text: str) -> str:
+    from gpdsl.evolution.executors import parse_executor
+
+    try:
+        return parse_executor(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def register(subparsers: Any) -> None:
+    from gpdsl.experiment.spec import EXAMPLE
+
+    p = subparsers.add_parser(
+        "experiment", help="run a grid of evolution runs over seeds and summarise it",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Run every configuration of an experiment file on every creature, once "
+                    "per seed, as ordinary run directories under OUT/CONFIG/CREATURE/seed-N "
+                    "(finished runs are skipped, interrupted ones resumed), several at once, "
+                    "then write OUT/summary.json, summary.md and summary.html: medians, "
+                    "quartiles, success rates, rank tests (Mann-Whitney U) and effect sizes "
+                    "(Vargha-Delaney A12) between configurations, best-so-far curves.",
+        epilog="An experiment file (TOML):\n\n" + "\n".join(
+            "  " + line for line in EXAMPLE.splitlines()))
+    p.add_argument("file", metavar="FILE.toml", help="the experiment")
+    p.add_argument("--out", metavar="DIR", help="where its runs and summary go (default: "
+                   "the file's 'out', else runs/NAME)")
+    p.add_argument("--workers", type=_positive, metavar="N",
+                   help="processes evaluating (default: the usable CPUs; 1 runs one run at "
+                        "a time in this process)")
+    p.add_argument("--executor", type=_executor, metavar="process|dask://HOST:PORT",
+                   help="where evaluations run (default process); a Dask cluster serves "
+                        "every run of the grid")
+    p.add_argument("--parallel", type=_positive, metavar="K",
+                   help="runs going at once (default: one more than the workers)")
+    p.add_argument("--summary-only", action="store_true",
+                   help="run nothing; summarise the runs that exist")
+    p.add_argument("--no-audit", dest="audit", action="store_false",
+                   help="do not replay each run's best through the physics audit")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    p.set_defaults(func=_cmd_experiment, _parser=p)
+
+
+def _cmd_experiment(args: argparse.Namespace) -> int:
+    parser: argparse.ArgumentParser = args._parser
+    if args.workers is not None and args.executor not in (None, "process"):
+        parser.error("--workers sizes the process pool; a Dask cluster has its own workers")
+    from gpdsl.experiment.grid import GridReporter, NullGridReporter, run_grid
+    from gpdsl.experiment.spec import load_experiment
+    from gpdsl.experiment.summary import summarize, write_summary
+
+    try:
+        import scipy  # noqa: F401
+    except ImportError:
+        from gpdsl.experiment.spec import ExperimentError
+
+        raise ExperimentError("gpdsl experiment needs scipy for its statistics: "
+                              "pip install 'gpdsl[experiment]'", args.file) from None
+    exp = load_experiment(args.file, args.out)
+    if not args.summary_only:
+        reporter = NullGridReporter() if args.quiet else GridReporter()
+        try:
+            run_grid(exp, workers=args.workers, executor=args.executor,
+                     parallel=args.parallel, reporter=reporter)
+        except KeyboardInterrupt:
+            print(f"interrupted; continue with: gpdsl experiment {args.file}"
+                  + (f" --out {args.out}" if args.out else ""), file=sys.stderr)
+            raise
+    summary = summarize(exp, audit=args.audit)
+    paths = write_summary(exp, summary)
+    if not args.quiet:
+        for cell in summary["results"]:
+            b = cell["best"]
+            print(f"{cell['creature']:<12} {cell['config']:<20} median {b['median']:8.1f} cm "
+                  f"[{b['q1']:.1f}, {b['q3']:.1f}]  {cell['successes']}/{b['n']} >= "
+                  f"{cell['threshold']:g}  invalid bests {cell['invalid_bests']}")
+        print("wrote " + ", ".join(str(p) for p in paths))
+    return 0
