@@ -210,3 +210,16 @@ def test_a_real_evolution_run_reports_plays_and_diffs(tmp_path: Path, capsys) ->
     capsys.readouterr()
     assert main(["diff", f"{run}@0", f"{run}@0"]) == 0
     assert capsys.readouterr().out == ""
+
+
+def test_the_report_says_why_evaluations_were_invalid(tmp_path: Path, capsys) -> None:
+    run = fake_run(tmp_path / "r", "crank", "tree", generations=2, population=2)
+    lines = [json.loads(x) for x in (run / "generations.jsonl").read_text().splitlines()]
+    lines[1].update(exploded=3, invalid={"floor": 2, "joint": 1}, rejected=1,
+                    noop_mutations=4, copies=0)
+    (run / "generations.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines))
+    page = _report(run, tmp_path, capsys)
+    assert "3 evaluation(s) were physically invalid" in page
+    assert "2: a bone went through the floor; 1: a joint tore apart" in page
+    assert "1 looked best until checked after every physics step" in page
+    assert "<th>no-op mutations</th>" in page and "<td>4</td>" in page

@@ -114,3 +114,18 @@ def test_bad_seconds_is_a_usage_error(two: Path, seconds: str, capsys) -> None:
         main(["run", str(two), "--controller", "hop", "--seconds", seconds])
     assert exc.value.code == 2
     assert "seconds" in capsys.readouterr().err
+
+
+def test_run_checks_the_physics_after_every_step_and_says_why(capsys) -> None:
+    adversarial = os.path.join(ROOT, "tests", "data", "adversarial.gp")
+    # The hopper's glitch tears a joint between two of evolution's regular checks;
+    # a single `gpdsl run` checks every step, scores it the penalty and says why.
+    assert main(["run", adversarial, "--controller", "glitch"]) == 0
+    out, err = capsys.readouterr()
+    assert "fitness: -1e+06" in out and "exploded: yes" in out
+    assert "invalid: joint: joint 'hip' came" in out
+    # Springs stiffer than the time step integrates are clamped, and the run says so.
+    assert "note: spring 'kick': stiffness 20000 is more than the time step" in err
+    assert main(["run", adversarial, "--controller", "fell"]) == 0
+    out, _ = capsys.readouterr()
+    assert "exploded: no" in out and "invalid:" not in out

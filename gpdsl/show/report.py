@@ -29,6 +29,7 @@ from gpdsl.show.player import page, player_script, player_section
 from gpdsl.show.scene import STYLE, scene as make_scene
 from gpdsl.syntax import ast as A
 from gpdsl.syntax.printer import format
+from gpdsl.world.guard import REASONS
 
 __all__ = ["build_report", "diff_html", "REPORT_CSS"]
 
@@ -148,8 +149,19 @@ def _charts(gens: list[dict[str, Any]], population: int | None) -> str:
     exploded = sum(int(g.get("exploded") or 0) for g in gens)
     note = ""
     if exploded:
-        note = (f'<p class="gp-meta">{exploded} evaluation(s) exploded (scored the penalty); '
-                "the mean and spread leave them out, the worst curve does not.</p>")
+        reasons: dict[str, int] = {}
+        for g in gens:
+            for k, v in (g.get("invalid") or {}).items():
+                reasons[str(k)] = reasons.get(str(k), 0) + int(v)
+        rejected = sum(int(g.get("rejected") or 0) for g in gens)
+        why = "; ".join(f"{v}: {REASONS.get(k, k)}" for k, v in sorted(reasons.items()))
+        text = f"{exploded} evaluation(s) were physically invalid and scored the penalty"
+        if why:
+            text += f" ({why})"
+        if rejected:
+            text += f"; {rejected} looked best until checked after every physics step"
+        note = (f'<p class="gp-meta">{_esc(text)}; the mean and spread leave them out, '
+                "the worst curve does not.</p>")
     return f'<div class="gp-charts">{fit}\n{size}</div>{note}'
 
 
@@ -157,7 +169,8 @@ def _table(gens: list[dict[str, Any]]) -> str:
     keys = [("generation", "gen"), ("best", "best"), ("mean", "mean"), ("std", "std"),
             ("min", "worst"), ("best_size", "best size"), ("mean_size", "mean size"),
             ("best_name", "best individual"), ("evaluations", "simulated"),
-            ("exploded", "exploded")]
+            ("exploded", "invalid"), ("rejected", "rejected"),
+            ("noop_mutations", "no-op mutations"), ("copies", "copies")]
     head = "".join(f"<th>{_esc(label)}</th>" for _, label in keys)
 
     def cell(v: Any) -> str:

@@ -12,6 +12,7 @@ command runs.
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any
 
 from gpdsl.cli import seconds_arg
@@ -74,15 +75,21 @@ def resolve(module: Any, controller: str, creature: str | None) -> tuple[Any, An
 def _cmd_run(args: argparse.Namespace) -> int:
     from gpdsl.syntax.parser import load
     from gpdsl.types import check
+    from gpdsl.world.build import build
     from gpdsl.world.simulate import evaluate
 
     module = check(load(args.file))
     creature, controller = resolve(module, args.controller, args.creature)
-    result = evaluate(creature, controller, args.seconds)
+    # One evaluation: check the physics after every step, not four times a second.
+    result = evaluate(creature, controller, args.seconds, strict=True)
+    for note in build(creature).notes:
+        print(f"{args.file}: note: {note}", file=sys.stderr)
     if args.json:
         print(result.to_json())
         return 0
     print(f"fitness: {result.fitness:.6g}")
     print(f"distance: {result.distance:.6g} cm in {result.seconds:.6g} s")
     print(f"exploded: {'yes' if result.exploded else 'no'}")
+    if result.invalid is not None:
+        print(f"invalid: {result.invalid}: {result.why}")
     return 0
