@@ -61,7 +61,7 @@ def test_options_are_recorded_with_their_defaults(program: Path, tmp_path: Path)
                    "--every", "0.1", "--seconds", "1.5") == 0
     options = json.loads((out / "run.json").read_text())["options"]
     assert options["p_mut"] == 0.2 and options["every"] == 0.1 and options["seconds"] == 1.5
-    assert options["tournament"] == 3 and options["elitism"] == 2
+    assert options["tournament"] == 5 and options["elitism"] == 2
 
 
 def test_default_elitism_fits_a_tiny_population(program: Path, tmp_path: Path) -> None:

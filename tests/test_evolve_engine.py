@@ -18,10 +18,10 @@ import gpdsl.strategies as gs
 from gpdsl.evolution import rundir as R
 from gpdsl.evolution.breed import (
     KEY_NAME, REDRAWS, Individual, Tally, canonical, elite_order, next_generation, normalise,
-    tournament,
+    periods, tournament, with_every,
 )
 from gpdsl.evolution.engine import CACHE_GENERATIONS, evolve
-from gpdsl.evolution.options import Options, default_every
+from gpdsl.evolution.options import GENOME_DEFAULTS, Options, default_every
 from gpdsl.genome.limits import controller_fits
 from gpdsl.syntax import ast as A
 from gpdsl.types import check_controller
@@ -55,8 +55,10 @@ def test_run_directory_has_every_file_of_the_layout(tree_run: Path) -> None:
     run = json.loads((tree_run / "run.json").read_text())
     assert run["format"] == "gpdsl-run/1" and run["creature"] == "walker"
     assert run["genome"] == "tree" and run["seed_controllers"] == ["trot"]
-    assert Options.from_json(run["options"]) == Options(population=12, generations=5, seed=3,
-                                                        every=default_every("tree"))
+    assert Options.from_json(run["options"]) == Options(
+        population=12, generations=5, seed=3).for_genome("tree")
+    assert run["options"]["every"] == default_every("tree")
+    assert run["options"]["evolve_every"] is GENOME_DEFAULTS["tree"]["evolve_every"]
     assert (tree_run / "source.gp").read_text() == WALKER2
 
 
@@ -418,10 +420,58 @@ def test_distinct_elites_keep_the_runner_up() -> None:
     other = trot.replace("-90.0", "-60.0")
     pop = _population(creature, [trot, trot, other, trot], [9.0, 9.0, 5.0, 1.0])
     names = [R.individual_name(1, i) for i in range(4)]
-    same = next_generation(pop, creature, Options(population=4, elitism=2),
+    same = next_generation(pop, creature, Options(population=4, elitism=2,
+                                                  distinct_elites=False),
                            np.random.default_rng(0), names)
     assert [k.text for k in same[:2]] == [pop[0].text, pop[0].text]
     distinct = next_generation(pop, creature, Options(population=4, elitism=2,
                                                       distinct_elites=True),
                                np.random.default_rng(0), names)
     assert [k.text for k in distinct[:2]] == [pop[0].text, pop[2].text]
+
+
+# --- an evolved control period ----------------------------------------------------------
+
+@settings(max_examples=examples(300))
+@given(_generations())
+def test_an_evolved_period_stays_on_its_ladder_and_moves_one_rung(
+        case: tuple[A.Creature, list[Individual], Options, int]) -> None:
+    creature, pop, options, seed = case
+    genome = "sequence" if isinstance(pop[0].genotype, A.Sequence) else "tree"
+    ladder = periods(genome)
+    pop = [Individual(p.name, with_every(p.genotype, ladder[i % len(ladder)]),
+                      canonical(with_every(p.genotype, ladder[i % len(ladder)])), p.op,
+                      p.parents, fitness=p.fitness) for i, p in enumerate(pop)]
+    names = [R.individual_name(1, i) for i in range(options.population)]
+    kids = next_generation(pop, creature, options.replace(evolve_every=True),
+                           np.random.default_rng(seed), names)
+    by_name = {p.name: p for p in pop}
+    for k in kids:
+        assert k.genotype.every in ladder
+        if k.op == "mutation":
+            rung = ladder.index(by_name[k.parents[0]].genotype.every)
+            assert abs(ladder.index(k.genotype.every) - rung) <= 1
+        elif k.op == "crossover":  # children keep their own parent's period
+            assert k.genotype.every == by_name[k.parents[0]].genotype.every
+    # Without the option, periods are never touched (sequences evolve theirs by default).
+    plain = next_generation(pop, creature, options.replace(evolve_every=False),
+                            np.random.default_rng(seed), names)
+    assert all(k.genotype.every == by_name[k.parents[0]].genotype.every for k in plain
+               if k.parents)
+
+
+def test_random_individuals_draw_their_periods_from_the_ladder(tmp_path: Path) -> None:
+    program = write_program(tmp_path)
+    out = tmp_path / "run"
+    evolve(program, "walker", "tree", out=out, workers=1, population=40, generations=1,
+           seed=2, evolve_every=True)
+    _, members = R.load_generation(out, 0)
+    seen = {m.genotype.every for m in members}
+    assert seen <= set(periods("tree")) and len(seen) >= 5
+    assert None in seen  # trees may read their sensors every physics step
+    fixed = tmp_path / "fixed"
+    evolve(program, "walker", "tree", out=fixed, workers=1, population=40, generations=1,
+           seed=2)
+    _, plain = R.load_generation(fixed, 0)
+    # The same trees: the periods are drawn after them.
+    assert [m.genotype.assigns for m in members] == [m.genotype.assigns for m in plain]

@@ -8,12 +8,27 @@ seed and options, never on how evaluation is spread over workers:
   individuals (:func:`gpdsl.genome.ramped_half_and_half` for trees,
   :func:`gpdsl.genome.random_sequence` for sequences);
 * later generations: first the ``elitism`` best of the previous one
-  (highest fitness first, earlier index on a tie), unchanged; then pairs of
-  tournament winners until the population is full. For each pair, in this
-  order: mom's tournament, dad's tournament, one draw for crossover; if
-  crossed, the operator's draws, then one draw per child for mutation (and the
-  mutation's draws); if not crossed, mom's mutation, then dad's. When one slot
-  is left, the pair's second child is made (the draws happen) and dropped.
+  (highest fitness first, earlier index on a tie; with ``distinct_elites``
+  skipping genotypes already kept), unchanged; then pairs of tournament
+  winners until the population is full. For each pair, in this order: mom's
+  tournament, dad's tournament, one draw for crossover; if crossed, the
+  operator's draws, then one draw per child for mutation (and the mutation's
+  draws); if not crossed, mom's mutation, then dad's. When one slot is left,
+  the pair's second child is made (the draws happen) and dropped.
+
+**Which children are mutated**, the rule in one place: a child of a pair that is
+not crossed is always mutated; a crossed child is mutated with probability
+``mutation_rate``. A tree mutation visits every node of every tree with
+probability ``p_mut`` (the chapter's meaning), so the per-node rate over all
+offspring is ``p_mut`` times the share of mutated children (about 0.19 with the
+chapter's 0.9 crossover and 0.1 mutation rates). A mutation can change nothing
+(no node drawn, ``not`` has no other function, two equal op-codes swapped):
+such *no-op mutations* are counted in ``generations.jsonl``; with
+``no_copies`` they are redrawn (up to :data:`REDRAWS` times) and a crossed
+child identical to a parent is mutated too, so offspring are not plain copies
+of their parents (``copies`` counts the ones that still are). With
+``evolve_every`` a mutation also moves the control period one rung of
+:func:`periods` with probability :data:`PERIOD_MUTATION`.
 
 Tournament: ``k`` contestants drawn uniformly *with replacement*; the fittest
 wins, the first drawn on a tie (so no bias towards low indices).
@@ -26,6 +41,7 @@ evaluation cache keys on and what is sent to workers.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,7 +55,7 @@ from gpdsl.syntax.printer import format
 
 __all__ = ["Individual", "KEY_NAME", "normalise", "canonical", "genotype_size",
            "initial_population", "next_generation", "tournament", "elite_order", "elites",
-           "Tally", "REDRAWS"]
+           "Tally", "REDRAWS", "PERIODS", "PERIOD_MUTATION", "with_every", "periods"]
 
 #: The fixed name genotypes carry in memory, in cache keys and on the wire.
 KEY_NAME = "genotype"
@@ -97,6 +113,7 @@ def initial_population(creature: A.Creature, genome: str, seeds: list[Genotype],
                        options: Options, rng: np.random.Generator,
                        names: list[str]) -> list[Individual]:
     """Generation 0: the seed controllers, then random individuals."""
+    options = options.for_genome(genome)
     pop = [_make(names[i], s, "seed", (), creature, s.name) for i, s in enumerate(seeds)]
     n = options.population - len(pop)
     limits = options.limits
@@ -108,9 +125,53 @@ def initial_population(creature: A.Creature, genome: str, seeds: list[Genotype],
     else:
         randoms = [random_sequence(creature, rng, 1, options.init_length,
                                    every=options.every, limits=limits) for _ in range(n)]
+    if options.evolve_every and options.every_spread:
+        # Each random individual gets its own control period, drawn after the
+        # genotypes so the genotypes are the same as without the option.
+        ladder = periods(genome)
+        randoms = [with_every(g, ladder[int(rng.integers(len(ladder)))]) for g in randoms]
     for g in randoms:
         pop.append(_make(names[len(pop)], g, "random", (), creature))
     return pop
+
+
+#: The control periods an evolved period takes (seconds): a doubling ladder from
+#: a few physics steps to most of a second; trees may also read their sensors at
+#: every physics step (None), which suits some creatures best (the crank).
+PERIODS: tuple[float, ...] = (0.025, 0.05, 0.1, 0.2, 0.4, 0.8)
+#: Probability that a mutation also moves the period one rung up or down.
+PERIOD_MUTATION = 0.2
+
+
+def periods(genome: str) -> tuple[float | None, ...]:
+    """The ladder of control periods of ``genome`` (see :data:`PERIODS`)."""
+    return ((None, *PERIODS) if genome == "tree" else PERIODS)
+
+
+def with_every(g: Genotype, every: float | None) -> Genotype:
+    """``g`` with the control period ``every``."""
+    if isinstance(g, A.Sequence):
+        return A.Sequence(g.name, g.creature, g.table, g.codes, every)
+    return A.Controller(g.name, g.creature, g.assigns, every)
+
+
+def _step_period(g: Genotype, rng: np.random.Generator) -> float | None:
+    """``g``'s period moved one rung up or down its ladder (from the nearest rung;
+    the ends bounce)."""
+    ladder = periods("sequence" if isinstance(g, A.Sequence) else "tree")
+    every = g.every
+
+    def distance(i: int) -> float:
+        rung = ladder[i]
+        if rung is None or every is None:
+            return 0.0 if rung is every else math.inf
+        return abs(rung - every)
+
+    here = min(range(len(ladder)), key=distance)
+    rung = here + (1 if rng.random() < 0.5 else -1)
+    if rung < 0 or rung >= len(ladder):
+        rung = here - (rung - here)
+    return ladder[rung]
 
 
 def tournament(fitness: np.ndarray, k: int, rng: np.random.Generator) -> int:
@@ -169,6 +230,8 @@ def next_generation(previous: list[Individual], creature: A.Creature, options: O
                     rng: np.random.Generator, names: list[str],
                     tally: Tally | None = None) -> list[Individual]:
     """The next population from an evaluated one (see the module notes)."""
+    genome = "sequence" if isinstance(previous[0].genotype, A.Sequence) else "tree"
+    options = options.for_genome(genome)
     tally = tally if tally is not None else Tally()
     fitness = np.array([ind.fitness for ind in previous], dtype=float)
     n = options.population
@@ -186,6 +249,8 @@ def next_generation(previous: list[Individual], creature: A.Creature, options: O
             child: Genotype = mutate_sequence(g, rng, limits)
         else:
             child = mutate_controller(g, creature, rng, options.p_mut, limits)
+        if options.evolve_every and rng.random() < PERIOD_MUTATION:
+            child = with_every(child, _step_period(child, rng))
         if child == g:
             tally.noop_mutations += 1
         return child

@@ -33,7 +33,8 @@ OPTION_FLAGS: dict[str, str] = {
     "init_length": "--init-length", "seconds": "--seconds", "every": "--every",
     "root_crossover": "--root-crossover", "shared_cuts": "--shared-cuts",
     "internal_cuts": "--internal-cuts", "no_copies": "--no-copies",
-    "distinct_elites": "--distinct-elites",
+    "distinct_elites": "--distinct-elites", "evolve_every": "--evolve-every",
+    "every_spread": "--every-spread",
 }
 
 
@@ -73,7 +74,7 @@ def _executor(text: str) -> str:
 
 
 def register(subparsers: Any) -> None:
-    from gpdsl.evolution.options import DEFAULT_EVERY, Options
+    from gpdsl.evolution.options import DEFAULT_EVERY, GENOME_DEFAULTS, Options
 
     d = Options()
     p = subparsers.add_parser(
@@ -112,7 +113,9 @@ def register(subparsers: Any) -> None:
                     help=f"probability that a pair is crossed (default {d.crossover_rate})")
     ga.add_argument("--mutation-rate", type=_probability, metavar="P",
                     help="probability that a crossed child is also mutated; uncrossed "
-                         f"children are always mutated (default {d.mutation_rate})")
+                         "children are always mutated (default: "
+                         f"{GENOME_DEFAULTS['tree']['mutation_rate']} for trees, "
+                         f"{GENOME_DEFAULTS['sequence']['mutation_rate']} for sequences)")
     ga.add_argument("--p-mut", type=_probability, metavar="P",
                     help=f"per-node mutation probability of trees (default {d.p_mut})")
     ga.add_argument("--tournament", type=_integer(1), metavar="K",
@@ -147,14 +150,24 @@ def register(subparsers: Any) -> None:
     copies.add_argument("--no-copies", action="store_const", const=True, dest="no_copies",
                         help="redraw a mutation that changed nothing (up to 8 times) and "
                              "mutate a crossed child identical to a parent, so offspring "
-                             "are not plain copies (default "
-                             f"{'--no-copies' if d.no_copies else '--allow-copies'})")
+                             "are not plain copies (default: --no-copies for sequences, "
+                             "--allow-copies for trees)")
     copies.add_argument("--allow-copies", action="store_const", const=False,
                         dest="no_copies", help="the chapter's way: keep what mutation and "
                         "crossover give, copies included")
     ga.add_argument("--distinct-elites", action=argparse.BooleanOptionalAction,
                     default=None, help="elitism keeps distinct genotypes (default "
                     f"{on[d.distinct_elites]}; the chapter: off)")
+    ga.add_argument("--evolve-every", action=argparse.BooleanOptionalAction, default=None,
+                    help="each individual carries its own control period (0.025 to 0.8 s, "
+                         "doubling), drawn at random and moved a step by one mutation in "
+                         "five (default: "
+                         + ", ".join(f"{on[GENOME_DEFAULTS[g]['evolve_every']]} for {g}s"
+                                     for g in ("tree", "sequence")) + "; the chapter: off)")
+    ga.add_argument("--every-spread", action=argparse.BooleanOptionalAction, default=None,
+                    help="with --evolve-every, random individuals draw their period from "
+                         "the whole ladder; --no-every-spread starts them all at --every "
+                         f"(default {on[d.every_spread]})")
     ga.add_argument("--chapter", action="store_true",
                     help="the seed chapter's exact operators: no root crossover, no shared "
                          "cuts, uniform cuts, copies allowed, elites may repeat (options "

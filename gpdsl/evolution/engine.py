@@ -54,7 +54,7 @@ from gpdsl.evolution.breed import (
     normalise,
 )
 from gpdsl.evolution.executors import Evaluator, Result, open_evaluator
-from gpdsl.evolution.options import GENOMES, Options, default_every
+from gpdsl.evolution.options import GENOMES, Options
 from gpdsl.evolution.progress import NullReporter, Reporter, RichReporter
 from gpdsl.syntax import ast as A
 from gpdsl.syntax.printer import format
@@ -447,8 +447,8 @@ def evolve(file: str | os.PathLike[str] | A.Module, creature: str, genome: str =
     """
     opts = (options or Options()).replace(**option_values) if option_values else (
         options or Options())
-    if opts.every is None and genome in GENOMES:
-        opts = opts.replace(every=default_every(genome))
+    if genome in GENOMES:
+        opts = opts.for_genome(genome)
     seeds = list(seed_controllers)
     setup = prepare(file, creature, genome, seeds)
     if len(setup.seeds) > opts.population:

@@ -4,27 +4,41 @@ Everything here changes the run's result, and nothing else is here: how it is
 executed (workers, executor, progress) is not an option of the run, so the same
 run on one core, two cores or a Dask cluster writes the same ``run.json``.
 
-Defaults and why:
+Defaults and why (each decided by an experiment over ten seeds and the three
+example creatures; the tables are in ``docs/experiments.md``):
 
-* ``population`` 100, ``generations`` 50: the issue's; the README demo (30
-  generations) takes about a minute on two cores with them.
+* ``population`` 100, ``generations`` 30: the README demo's budget, 3,000
+  evaluations, under a minute on two cores.
 * ``crossover_rate`` 0.9: Koza's customary share of crossover.
-* ``mutation_rate`` 0.1 and ``p_mut`` 0.05: a pair that is not crossed has both
-  its members mutated (so no offspring is a plain copy: keeping the best
-  unchanged is elitism's job); a crossed child is also mutated with probability
-  ``mutation_rate``. Tree mutation is node-wise: each node mutates with
-  probability ``p_mut`` (seed chapter 6.3.2), about four nodes of an 8-component
-  controller of 10-node trees; a sequence mutates by one of the four methods.
-* ``tournament`` 3 and ``elitism`` 2: mild selection pressure; the two best
-  always survive, so the best fitness never drops.
+* ``mutation_rate``: the probability that a crossed child is also mutated (an
+  uncrossed one always is; see :mod:`gpdsl.evolution.breed`). 1.0 for trees,
+  so every child gets the chapter's node-wise mutation at ``p_mut`` 0.05 (it
+  beat 0.1 on figure61 and walker); 0.1 for sequences, whose mutation is one of
+  the four methods of the chapter and more disruptive.
+* ``tournament`` 5 and ``elitism`` 2 with ``distinct_elites``: tournament 5
+  beat 3 on both walking creatures; two different genotypes survive, so a copy
+  of the best does not take the runner-up's slot.
+* ``every`` (the control period of random individuals): 0.2 s for trees, which
+  beat reading the sensors every physics step (gpdsl 0.1, the chapter) by 4x on
+  the walker; 0.25 s for sequences, the chapter's tick. ``evolve_every``: on
+  for sequences (each individual carries its period and mutation moves it;
+  evolution settles on 0.025-0.1 s, and the walker's median went from 131 to
+  667 cm), off for trees (it lost to a fixed 0.2 s).
+* ``no_copies``: on for sequences (a swap of two equal op-codes changes
+  nothing; with it and distinct elites the walker's median rose from 667 to
+  699 cm), off for trees, where it lost on the walker. ``root_crossover``, ``shared_cuts`` and ``internal_cuts`` are off: none
+  won on more than one creature.
 * limits: :class:`gpdsl.genome.Limits` except ``max_size``, 200 nodes per tree
   rather than 1,000: bloat makes evaluation slower (the compiled controller runs
   120 times per simulated second) long before it makes a better walker.
 * initial trees: ramped half-and-half over depths 2..6 (Koza's 2..6); initial
   sequences: 1..32 op-codes.
-* ``seconds`` None (the creature's ``duration``, 10 s by default) and ``every``
-  None (trees read their sensors every physics step; sequences play one op-code
-  per 0.25 s): the simulator's own defaults.
+* ``seconds`` None: the creature's ``duration``, 10 s by default.
+
+Options whose default depends on the genome are None here until
+:meth:`Options.for_genome` resolves them (:data:`GENOME_DEFAULTS`); a run
+records the resolved values in ``run.json``, so changing a default never
+changes the meaning of an existing run.
 """
 
 from __future__ import annotations
@@ -38,7 +52,8 @@ from typing import Any
 from gpdsl.genome.limits import Limits
 from gpdsl.genome.tree import Cuts
 
-__all__ = ["Options", "OptionError", "GENOMES", "CHAPTER", "default_every"]
+__all__ = ["Options", "OptionError", "GENOMES", "CHAPTER", "GENOME_DEFAULTS",
+           "default_every"]
 
 GENOMES = ("tree", "sequence")
 
@@ -47,11 +62,20 @@ GENOMES = ("tree", "sequence")
 #: existed, is read back with.
 CHAPTER: dict[str, Any] = {
     "root_crossover": False, "shared_cuts": False, "internal_cuts": None,
-    "no_copies": False, "distinct_elites": False,
+    "no_copies": False, "distinct_elites": False, "evolve_every": False,
+    "every_spread": True,
 }
 
 #: Control period of random individuals when ``every`` is not given, by genome.
 DEFAULT_EVERY: dict[str, float] = {"tree": 0.2, "sequence": 0.25}
+#: Options whose default depends on the genome (None in :class:`Options` until a
+#: run of a genome resolves it: :meth:`Options.for_genome`).
+GENOME_DEFAULTS: dict[str, dict[str, Any]] = {
+    "tree": {"every": DEFAULT_EVERY["tree"], "evolve_every": False, "no_copies": False,
+             "mutation_rate": 1.0},
+    "sequence": {"every": DEFAULT_EVERY["sequence"], "evolve_every": True, "no_copies": True,
+                 "mutation_rate": 0.1},
+}
 
 
 def default_every(genome: str) -> float:
@@ -103,12 +127,12 @@ class Options:
     values raise :class:`OptionError` (a ``ValueError``) naming the option."""
 
     population: int = 100
-    generations: int = 50
+    generations: int = 30
     seed: int = 0
     crossover_rate: float = 0.9
-    mutation_rate: float = 0.1
+    mutation_rate: float | None = None
     p_mut: float = 0.05
-    tournament: int = 3
+    tournament: int = 5
     elitism: int = 2
     max_depth: int = 17
     max_size: int = 200
@@ -121,14 +145,18 @@ class Options:
     root_crossover: bool = False
     shared_cuts: bool = False
     internal_cuts: float | None = None
-    no_copies: bool = False
-    distinct_elites: bool = False
+    no_copies: bool | None = None
+    distinct_elites: bool = True
+    evolve_every: bool | None = None
+    every_spread: bool = True
 
     def __post_init__(self) -> None:
         _int("population", self.population, 1, 9999)  # names have four digits
         _int("generations", self.generations, 1, 9999)
         _int("seed", self.seed, 0)
         for key in ("crossover_rate", "mutation_rate", "p_mut"):
+            if key in GENOME_DEFAULTS["tree"] and getattr(self, key) is None:
+                continue
             _rate(key, getattr(self, key))
             object.__setattr__(self, key, float(getattr(self, key)))
         _int("tournament", self.tournament, 1)
@@ -152,7 +180,10 @@ class Options:
                               a=self.init_length, b=self.max_length)
         _seconds("seconds", self.seconds)
         _seconds("every", self.every)
-        for key in ("root_crossover", "shared_cuts", "no_copies", "distinct_elites"):
+        for key in ("root_crossover", "shared_cuts", "no_copies", "distinct_elites",
+                    "evolve_every", "every_spread"):
+            if key in GENOME_DEFAULTS["tree"] and getattr(self, key) is None:
+                continue
             if not isinstance(getattr(self, key), bool):
                 raise OptionError(f"{{{key}}} must be true or false, found {{v!r}}",
                                   v=getattr(self, key))
@@ -167,6 +198,16 @@ class Options:
     @property
     def limits(self) -> Limits:
         return Limits(self.max_depth, self.max_size, self.max_length)
+
+    def for_genome(self, genome: str) -> Options:
+        """These options for a run of ``genome``: every option left at None whose
+        default depends on the genome (:data:`GENOME_DEFAULTS`) gets it. What a
+        new run records in ``run.json``, so a run never changes meaning when a
+        default does."""
+        if genome not in GENOME_DEFAULTS:
+            raise ValueError(f"genome must be 'tree' or 'sequence', found {genome!r}")
+        fill = {k: v for k, v in GENOME_DEFAULTS[genome].items() if getattr(self, k) is None}
+        return self.replace(**fill) if fill else self
 
     @property
     def cuts(self) -> Cuts:
