@@ -130,6 +130,8 @@ def test_the_help_shows_an_example_that_is_a_valid_experiment(tmp_path: Path,
      '[configs.a]\ngenome = "tree"', "baseline 'x'"),
     ('creatures = ["nowhere.gp"]\nseeds = 2\nthreshold = 1.0\n[configs.a]\ngenome = "tree"',
      "nowhere.gp"),
+    ('creatures = ["walker2.gp:walker"]\nseeds = 2\nthreshold = 1.0\n[configs.tree-0.2]\n'
+     'genome = "tree"', 'a configuration name with a dot needs quotes: [configs."tree-0.2"]'),
 ])
 def test_mistakes_in_the_file_are_clear_errors(tmp_path: Path, text: str,
                                                message: str) -> None:
@@ -200,6 +202,11 @@ def test_summary_files_are_written_and_self_contained(grid) -> None:
     assert json.loads((out / "summary.json").read_text()) == summary
     md = (out / "summary.md").read_text()
     assert "## walker" in md and "| tree |" in md and "Hand-written: `trot`" in md
+    # The overview: one row per configuration, median [quartiles] and successes.
+    for cell in summary["results"]:
+        b = cell["best"]
+        assert f"| {cell['config']} | {b['median']:,.1f} [{b['q1']:,.1f}, {b['q3']:,.1f}] " \
+               f"{cell['successes']}/{b['n']} |" in md
     page = (out / "summary.html").read_text()
     assert page.startswith("<!DOCTYPE html>") and "<svg" in page and "curve-walker" in page
     assert "<script" not in page and "http://" not in page.replace(

@@ -204,7 +204,9 @@ def run_grid(exp: Experiment, *, workers: int | None = None,
     usable CPUs by default; ``workers=1`` runs one run at a time in this
     process), ``"dask://HOST:PORT"`` or any :class:`concurrent.futures.Executor`.
     ``parallel`` is how many runs go at once (default: one more than the
-    workers). Returns the runs in the experiment's order.
+    workers); with one at a time, each run has the workers to itself, exactly
+    as ``gpdsl evolve --workers N`` would. Returns the runs in the experiment's
+    order.
     """
     specs = exp.runs()
     for spec in specs:
@@ -222,15 +224,18 @@ def run_grid(exp: Experiment, *, workers: int | None = None,
     pool: cf.Executor | None = None
     owned: Callable[[], None] | None = None
     n = workers if workers is not None else usable_cpus()
+    local = executor is None or executor == "process"
+    at_once = parallel if parallel is not None else (1 if local and n == 1 else n + 1)
     if isinstance(executor, cf.Executor):
         pool = executor
-    elif executor is None or executor == "process":
-        if n > 1:
+    elif local:
+        # One run at a time owns its pool, as `gpdsl evolve` does (this process
+        # evaluates its share); runs at once share one pool of `n` processes.
+        if n > 1 and at_once > 1 and len(todo) > 1:
             pool = process_pool(n)
             owned = lambda: pool.shutdown(wait=True, cancel_futures=True)  # noqa: E731
     else:
         pool, n, _, owned = connect_dask(executor)
-    at_once = parallel if parallel is not None else (1 if pool is None else n + 1)
     stop = threading.Event()
     try:
         if at_once <= 1 or len(todo) <= 1:

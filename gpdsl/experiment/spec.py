@@ -45,7 +45,7 @@ from pathlib import Path
 from typing import Any
 
 from gpdsl.errors import DslError, Pos
-from gpdsl.evolution.options import CHAPTER, GENOMES, Options, OptionError, default_every
+from gpdsl.evolution.options import CHAPTER, GENOMES, Options, OptionError
 from gpdsl.syntax import ast as A
 
 if sys.version_info >= (3, 11):
@@ -92,10 +92,7 @@ class Config:
     values: dict[str, Any]
 
     def options_for(self, seed: int) -> Options:
-        options = Options(**{**self.values, "seed": seed})
-        if options.every is None:
-            options = options.replace(every=default_every(self.genome))
-        return options
+        return Options(**{**self.values, "seed": seed}).for_genome(self.genome)
 
 
 @dataclass(frozen=True, slots=True)
@@ -157,6 +154,10 @@ def _options(path: Path, where: str, table: Any) -> dict[str, Any]:
         if key == "seed":
             raise _error(path, f"{where}: 'seed' is not an option of an experiment; list "
                                "the seeds with the top-level 'seeds'")
+        if isinstance(value, dict):
+            raise _error(path, f"{where}: {raw!r} is a table, not an option; a "
+                               "configuration name with a dot needs quotes: "
+                               f"[configs.\"{where[9:-1]}.{raw}\"]")
         if key not in _FIELDS and key not in _EXTRA:
             known = ", ".join(sorted(k.replace("_", "-") for k in
                                      (*_FIELDS, *_EXTRA) if k != "seed"))

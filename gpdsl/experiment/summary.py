@@ -235,13 +235,40 @@ def _md_table(head: list[str], rows: list[list[str]]) -> str:
     return "\n".join(out)
 
 
+def overview(summary: dict[str, Any]) -> list[list[str]]:
+    """One row per configuration, one column per creature: median [q1, q3] of the
+    best distance and the runs that reached the threshold."""
+    rows = []
+    for cfg in summary["configs"]:
+        row = [cfg["name"]]
+        for creature in summary["creatures"]:
+            cell = next((c for c in summary["results"] if c["config"] == cfg["name"]
+                         and c["creature"] == creature), None)
+            if cell is None:
+                row.append("–")
+                continue
+            b = cell["best"]
+            row.append(f"{_n(b['median'])} [{_n(b['q1'])}, {_n(b['q3'])}] "
+                       f"{cell['successes']}/{b['n']}")
+        rows.append(row)
+    return rows
+
+
+def overview_head(summary: dict[str, Any]) -> list[str]:
+    return ["configuration"] + [f"{c} (≥ {summary['thresholds'][c]:g})"
+                                for c in summary["creatures"]]
+
+
 def to_markdown(summary: dict[str, Any]) -> str:
-    """The summary as Markdown: one section per creature."""
+    """The summary as Markdown: an overview, then one section per creature."""
     parts = [f"# Experiment {summary['experiment']}", "",
              f"{summary['finished']} of {summary['runs']} runs; seeds "
              f"{', '.join(map(str, summary['seeds']))}. Distances in cm in ten seconds "
              "(the best of each run); wall times depend on the machine and on how many "
-             "runs shared it.", ""]
+             "runs shared it.", "",
+             "Median [quartiles] of the best distance, and the runs that reached the "
+             "threshold:", "",
+             _md_table(overview_head(summary), overview(summary)), ""]
     for creature in summary["creatures"]:
         parts += [f"## {creature} (threshold {summary['thresholds'][creature]:g} cm)", ""]
         parts += [_md_table(_HEAD, _rows(summary, creature)), ""]
@@ -296,7 +323,8 @@ def to_html(summary: dict[str, Any]) -> str:
     body = [f"<h1>Experiment {e(summary['experiment'])}</h1>",
             f"<p>{summary['finished']} of {summary['runs']} runs; seeds "
             f"{e(', '.join(map(str, summary['seeds'])))}. Distances in cm in ten seconds "
-            "(the best of each run).</p>"]
+            "(the best of each run): median [quartiles], and the runs that reached the "
+            "threshold.</p>", _html_table(overview_head(summary), overview(summary))]
     for creature in summary["creatures"]:
         body.append(f"<h2>{e(creature)} <small>threshold "
                     f"{summary['thresholds'][creature]:g} cm</small></h2>")
