@@ -170,7 +170,8 @@ def register(subparsers: Any) -> None:
                          f"(default {on[d.every_spread]})")
     ga.add_argument("--chapter", action="store_true",
                     help="the seed chapter's exact operators: no root crossover, no shared "
-                         "cuts, uniform cuts, copies allowed, elites may repeat (options "
+                         "cuts, uniform cuts, copies allowed, elites may repeat, a fixed "
+                         "control period (options "
                          "given beside it still apply)")
     ex = p.add_argument_group("execution (does not change the result)")
     ex.add_argument("--workers", type=_integer(1), metavar="N",
