@@ -233,7 +233,7 @@ def _generations(draw: st.DrawFn) -> tuple[A.Creature, list[Individual], Options
         mutation_rate=draw(st.sampled_from([0.0, 0.5, 1.0])),
         p_mut=draw(st.sampled_from([0.0, 0.1, 1.0])),
         root_crossover=draw(st.booleans()), shared_cuts=draw(st.booleans()),
-        internal_cuts=draw(st.sampled_from([None, 0.9])), no_copies=draw(st.booleans()),
+        across_components=draw(st.booleans()), internal_cuts=draw(st.sampled_from([None, 0.9])), no_copies=draw(st.booleans()),
         distinct_elites=draw(st.booleans()))
     return creature, pop, options, draw(st.integers(0, 2**32))
 

@@ -4,6 +4,7 @@ combination, at the ci profile's counts, and examples of what each changes."""
 from __future__ import annotations
 
 import itertools
+from pathlib import Path
 from collections import Counter
 
 import numpy as np
@@ -20,6 +21,8 @@ from gpdsl.types import check_controller, check_expr
 from tests.conftest import examples
 from tests.test_genome_tree import controller_parents, expr, fits, labels, tree_parents
 
+WALKER_SRC = open(Path(__file__).resolve().parent.parent / "creatures" / "walker.gp",
+                  encoding="utf-8").read()
 ALL_CUTS = [Cuts(root, shared, internal) for root, shared, internal in itertools.product(
     (False, True), (False, True), (None, 0.0, 0.9, 1.0))]
 cuts = st.sampled_from(ALL_CUTS)
@@ -73,6 +76,61 @@ def test_every_variant_crosses_each_component_with_itself(family, seed, variant)
     for a in mom.assigns:
         assert (labels(a.expr) + labels(dad.tree(a.target))
                 == labels(bro.tree(a.target)) + labels(sis.tree(a.target)))
+
+
+ACROSS = [Cuts(c.root, c.shared, c.internal, across=True) for c in ALL_CUTS]
+
+
+@settings(max_examples=examples(1000))
+@given(controller_parents(), seeds, st.sampled_from(ACROSS), st.integers(1, 8),
+       st.integers(1, 40))
+def test_across_components_children_are_typed_parents_unchanged_limits_kept(
+        family, seed, variant, max_depth, max_size):
+    creature, mom, dad = family
+    limits = Limits(max_depth=max_depth, max_size=max_size)
+    before = gpdsl.format(mom), gpdsl.format(dad)
+    bro, sis = cross_controllers(mom, dad, np.random.default_rng(seed), limits, variant)
+    assert (gpdsl.format(mom), gpdsl.format(dad)) == before  # parents unchanged
+    check_controller(bro, creature)
+    check_controller(sis, creature)
+    assert [a.target for a in bro.assigns] == [a.target for a in mom.assigns]
+    assert [a.target for a in sis.assigns] == [a.target for a in dad.assigns]
+    assert (bro.every, sis.every) == (mom.every, dad.every)
+    for child, parent in ((bro, mom), (sis, dad)):
+        for a in child.assigns:
+            own = parent.tree(a.target)
+            assert fits(a.expr, limits) or a.expr is own
+            if fits(own, limits):
+                assert fits(a.expr, limits)
+            # Each tree keeps its root's type: the component's type.
+            assert check_expr(a.expr, creature) is check_expr(own, creature)
+    again = cross_controllers(mom, dad, np.random.default_rng(seed), limits, variant)
+    assert again == (bro, sis)
+
+
+def test_across_components_spreads_a_condition_to_other_components():
+    creature = gpdsl.parse(WALKER_SRC).creature("walker")
+    module = gpdsl.parse(WALKER_SRC + """
+controller mom for walker {
+    fl = 1.0  fr = 1.0  bl = 1.0  br = 1.0
+    fl_foot = true  fr_foot = true  bl_foot = true  br_foot = true
+}
+controller dad for walker {
+    fl = 1.0  fr = 1.0  bl = 1.0  br = 1.0
+    fl_foot = angle(fl_hip) < -90.0  fr_foot = false  bl_foot = false  br_foot = false
+}
+""")
+    mom, dad = module.find("mom"), module.find("dad")
+    spread = {"within": set(), "across": set()}
+    for seed in range(200):
+        for name, variant in (("within", Cuts(root=True)), ("across", Cuts(root=True,
+                                                                          across=True))):
+            bro, _ = cross_controllers(mom, dad, np.random.default_rng(seed), cuts=variant)
+            spread[name] |= {a.target for a in bro.assigns if "angle" in gpdsl.format(a.expr)}
+    # Within components, only fl_foot can ever receive dad's condition; across
+    # components, every claw's tree does (and the springs' its Num sensor).
+    assert spread["within"] == {"fl_foot"}
+    assert {"fl_foot", "fr_foot", "bl_foot", "br_foot"} <= spread["across"]
 
 
 @settings(max_examples=examples(1000))

@@ -32,7 +32,8 @@ OPTION_FLAGS: dict[str, str] = {
     "init_min_depth": "--init-min-depth", "init_max_depth": "--init-max-depth",
     "init_length": "--init-length", "seconds": "--seconds", "every": "--every",
     "root_crossover": "--root-crossover", "shared_cuts": "--shared-cuts",
-    "internal_cuts": "--internal-cuts", "no_copies": "--no-copies",
+    "internal_cuts": "--internal-cuts", "across_components": "--across-components",
+    "no_copies": "--no-copies",
     "distinct_elites": "--distinct-elites", "evolve_every": "--evolve-every",
     "every_spread": "--every-spread",
 }
@@ -141,6 +142,10 @@ def register(subparsers: Any) -> None:
     ga.add_argument("--shared-cuts", action=argparse.BooleanOptionalAction, default=None,
                     help="draw mom's cut among the types dad has too, instead of giving up "
                          f"when dad has none (default {on[d.shared_cuts]}; the chapter: off)")
+    ga.add_argument("--across-components", action=argparse.BooleanOptionalAction,
+                    default=None, help="a tree may take its subtree from any of the other "
+                    "parent's trees, not only the same component's "
+                    f"(default {on[d.across_components]}; the chapter: off)")
     ga.add_argument("--internal-cuts", type=_internal, metavar="P|uniform",
                     help="cut above an internal node with probability P, else above a leaf "
                          "(Koza: 0.9); uniform: any edge alike (default "

@@ -62,6 +62,7 @@ GENOMES = ("tree", "sequence")
 #: existed, is read back with.
 CHAPTER: dict[str, Any] = {
     "root_crossover": False, "shared_cuts": False, "internal_cuts": None,
+    "across_components": False,
     "no_copies": False, "distinct_elites": False, "evolve_every": False,
     "every_spread": True,
 }
@@ -145,6 +146,7 @@ class Options:
     root_crossover: bool = False
     shared_cuts: bool = False
     internal_cuts: float | None = None
+    across_components: bool = False
     no_copies: bool | None = None
     distinct_elites: bool = True
     evolve_every: bool | None = None
@@ -180,8 +182,8 @@ class Options:
                               a=self.init_length, b=self.max_length)
         _seconds("seconds", self.seconds)
         _seconds("every", self.every)
-        for key in ("root_crossover", "shared_cuts", "no_copies", "distinct_elites",
-                    "evolve_every", "every_spread"):
+        for key in ("root_crossover", "shared_cuts", "across_components", "no_copies",
+                    "distinct_elites", "evolve_every", "every_spread"):
             if key in GENOME_DEFAULTS["tree"] and getattr(self, key) is None:
                 continue
             if not isinstance(getattr(self, key), bool):
@@ -211,7 +213,8 @@ class Options:
 
     @property
     def cuts(self) -> Cuts:
-        return Cuts(self.root_crossover, self.shared_cuts, self.internal_cuts)
+        return Cuts(self.root_crossover, self.shared_cuts, self.internal_cuts,
+                    self.across_components)
 
     def to_json(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -52,11 +52,19 @@ class Cuts:
         among dad's compatible edges; ``None`` draws uniformly over edges, as
         the chapter does. Uniform cuts land on a leaf about two times in three,
         which mostly swaps one constant or sensor for another.
+    ``across``
+        A component's tree may take its subtree from *any* of the other
+        parent's trees (drawn uniformly, its own component included), not only
+        from the same component's: a condition one tree found (a trot's
+        ``angle(fl_hip) < -90``, shared by all eight of its trees) can spread to
+        the others. Types still match, so children are well typed. The chapter's
+        Algorithm 4 never mixes components.
     """
 
     root: bool = False
     shared: bool = False
     internal: float | None = None
+    across: bool = False
 
     def __post_init__(self) -> None:
         if self.internal is not None and not 0.0 <= self.internal <= 1.0:
@@ -209,17 +217,30 @@ def cross_controllers(mom: A.Controller, dad: A.Controller, rng: np.random.Gener
                       ) -> tuple[A.Controller, A.Controller]:
     """CrossControllers, the chapter's Algorithm 4: for each active component,
     :func:`cross_trees` of mom's and dad's trees *for that component only*
-    (trees of different components are never mixed). Components are taken in
-    mom's order. ``bro`` has mom's name, ``every`` and component order, ``sis``
+    (trees of different components are never mixed, unless ``cuts.across``).
+    Components are taken in mom's order. ``bro`` has mom's name, ``every`` and component order, ``sis``
     dad's. Raises ``ValueError`` when the parents do not have trees for the same
     components of the same creature.
     """
     dad_trees = _same_components(mom, dad)
     bro_trees: dict[str, A.Expr] = {}
     sis_trees: dict[str, A.Expr] = {}
-    for a in mom.assigns:
-        bro_trees[a.target], sis_trees[a.target] = cross_trees(
-            a.expr, dad_trees[a.target], rng, limits, cuts)
+    if cuts.across:
+        # Each child's tree is crossed with a tree of the other parent drawn
+        # among all its components: bro's first (mom's order), then sis's.
+        within = Cuts(cuts.root, cuts.shared, cuts.internal)
+        mom_list = [a.expr for a in mom.assigns]
+        dad_list = [a.expr for a in dad.assigns]
+        for a in mom.assigns:
+            donor = dad_list[int(rng.integers(len(dad_list)))]
+            bro_trees[a.target] = cross_trees(a.expr, donor, rng, limits, within)[0]
+        for a in dad.assigns:
+            donor = mom_list[int(rng.integers(len(mom_list)))]
+            sis_trees[a.target] = cross_trees(a.expr, donor, rng, limits, within)[0]
+    else:
+        for a in mom.assigns:
+            bro_trees[a.target], sis_trees[a.target] = cross_trees(
+                a.expr, dad_trees[a.target], rng, limits, cuts)
     bro = A.Controller(mom.name, mom.creature,
                        tuple(A.Assign(a.target, bro_trees[a.target]) for a in mom.assigns),
                        mom.every)
