@@ -65,7 +65,8 @@ def _internal(text: str) -> float | str:
     return "uniform" if text == "uniform" else _probability(text)
 
 
-def _executor(text: str) -> str:
+def executor_arg(text: str) -> str:
+    """argparse type of every ``--executor``: ``process`` or ``dask://HOST:PORT``."""
     from gpdsl.evolution.executors import parse_executor
 
     try:
@@ -182,7 +183,7 @@ def register(subparsers: Any) -> None:
     ex.add_argument("--workers", type=_integer(1), metavar="N",
                     help="processes of the pool (default: the usable CPUs; 1 evaluates in "
                          "this process)")
-    ex.add_argument("--executor", type=_executor, metavar="process|dask://HOST:PORT",
+    ex.add_argument("--executor", type=executor_arg, metavar="process|dask://HOST:PORT",
                     help="where evaluations run (default process)")
     ex.add_argument("-q", "--quiet", action="store_true", help="print nothing (for scripts)")
     p.set_defaults(func=_cmd_evolve, _parser=p)

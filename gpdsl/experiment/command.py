@@ -3,7 +3,7 @@
 ::
 
     gpdsl experiment FILE.toml [--out DIR] [--workers N] [--executor ...]
-                               [--parallel K] [--summary-only] [-q]
+                               [--parallel K] [--summary-only] [--no-audit] [-q]
 """
 
 from __future__ import annotations
@@ -11,6 +11,8 @@ from __future__ import annotations
 import argparse
 import sys
 from typing import Any
+
+from gpdsl.evolution.command import executor_arg
 
 __all__ = ["register"]
 
@@ -23,15 +25,6 @@ def _positive(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, found {value}")
     return value
-
-
-def _executor(text: str) -> str:
-    from gpdsl.evolution.executors import parse_executor
-
-    try:
-        return parse_executor(text)
-    except ValueError as err:
-        raise argparse.ArgumentTypeError(str(err)) from None
 
 
 def register(subparsers: Any) -> None:
@@ -54,7 +47,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--workers", type=_positive, metavar="N",
                    help="processes evaluating (default: the usable CPUs; 1 runs one run at "
                         "a time in this process)")
-    p.add_argument("--executor", type=_executor, metavar="process|dask://HOST:PORT",
+    p.add_argument("--executor", type=executor_arg, metavar="process|dask://HOST:PORT",
                    help="where evaluations run (default process); a Dask cluster serves "
                         "every run of the grid")
     p.add_argument("--parallel", type=_positive, metavar="K",
