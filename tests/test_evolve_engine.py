@@ -108,9 +108,16 @@ def test_lineage_names_real_parents_and_elites_are_unchanged(tree_run: Path) -> 
                 assert normalise(parent.genotype, _walker()) == normalise(member.genotype,
                                                                           _walker())
                 assert parent.fitness == member.fitness
-        # The elites are the two best of the previous generation, best first.
-        order = elite_order(np.array([m.fitness for m in before]))
-        assert [e["parents"] for e in lineage[:2]] == [[before[i].name] for i in order[:2]]
+        # The elites are the two best distinct genotypes of the previous
+        # generation, best first (distinct elites are the default).
+        kept: list[int] = []
+        seen: set[str] = set()
+        for i in elite_order(np.array([m.fitness for m in before])):
+            text = canonical(normalise(before[i].genotype, _walker()))
+            if text not in seen and len(kept) < 2:
+                seen.add(text)
+                kept.append(i)
+        assert [e["parents"] for e in lineage[:2]] == [[before[i].name] for i in kept]
 
 
 def _walker() -> A.Creature:

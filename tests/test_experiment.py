@@ -261,6 +261,16 @@ def _start(args: list[str], cwd: Path) -> subprocess.Popen:
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
 
 
+def _checkpoints(out: Path) -> int:
+    """How many runs have a checkpoint; a run directory being written atomically
+    may vanish under the walk (its temporary name is renamed), so retry."""
+    while True:
+        try:
+            return sum(1 for _ in out.rglob("checkpoint.json"))
+        except FileNotFoundError:
+            continue
+
+
 def test_a_killed_experiment_resumes_to_the_same_summary(grid, tmp_path: Path) -> None:
     folder, summary = grid
     path = _write(tmp_path)
@@ -268,7 +278,7 @@ def test_a_killed_experiment_resumes_to_the_same_summary(grid, tmp_path: Path) -
     proc = _start([str(path), "--out", str(out), "--workers", "2"], tmp_path)
     deadline = time.monotonic() + 120
     # Kill it once a few runs have checkpoints, while others are under way.
-    while len(list(out.rglob("checkpoint.json"))) < 3:
+    while _checkpoints(out) < 3:
         assert proc.poll() is None, proc.communicate()[1].decode()
         assert time.monotonic() < deadline, "the experiment made no progress"
         time.sleep(0.01)

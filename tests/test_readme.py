@@ -114,7 +114,7 @@ def test_the_seed_controller_example_runs_as_quoted(demo_folder: Path, monkeypat
     assert main(seeded + ["--out", "seeded", "-q"]) == 0
     text = _section("Set up and run")
     start, found = (float(x) for x in re.search(
-        r"trot \((\d+\.\d) cm\), seed 0 finds a variant\s+that walks (\d+\.\d) cm",
+        r"trot \((\d+\.\d) cm\), seed 0 ends with a\s+variant that walks (\d+\.\d) cm",
         text).groups())
     first = json.loads((demo_folder / "seeded" / "generations.jsonl").read_text()
                        .splitlines()[0])

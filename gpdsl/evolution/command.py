@@ -112,7 +112,9 @@ def register(subparsers: Any) -> None:
                           "1/120 s reads every physics step)")
     ga = p.add_argument_group("genetic algorithm")
     ga.add_argument("--crossover-rate", type=_probability, metavar="P",
-                    help=f"probability that a pair is crossed (default {d.crossover_rate})")
+                    help="probability that a pair is crossed (default: "
+                         f"{GENOME_DEFAULTS['tree']['crossover_rate']} for trees, "
+                         f"{GENOME_DEFAULTS['sequence']['crossover_rate']} for sequences)")
     ga.add_argument("--mutation-rate", type=_probability, metavar="P",
                     help="probability that a crossed child is also mutated; uncrossed "
                          "children are always mutated (default: "
@@ -133,20 +135,22 @@ def register(subparsers: Any) -> None:
     ga.add_argument("--init-min-depth", type=_integer(1), metavar="N",
                     help=f"ramped half-and-half from this depth (default {d.init_min_depth})")
     ga.add_argument("--init-max-depth", type=_integer(1), metavar="N",
-                    help=f"... to this depth (default {d.init_max_depth})")
+                    help=f"... to this depth (default {GENOME_DEFAULTS['tree']['init_max_depth']})")
     ga.add_argument("--init-length", type=_integer(1), metavar="N",
                     help=f"initial sequences have 1..N op-codes (default {d.init_length})")
     on = {True: "on", False: "off"}
     ga.add_argument("--root-crossover", action=argparse.BooleanOptionalAction, default=None,
                     help="trees may also be cut above the root, exchanging a whole tree "
-                         f"(default {on[d.root_crossover]}; the chapter: off)")
+                         f"(default {on[GENOME_DEFAULTS['tree']['root_crossover']]}; the "
+                         "chapter: off)")
     ga.add_argument("--shared-cuts", action=argparse.BooleanOptionalAction, default=None,
                     help="draw mom's cut among the types dad has too, instead of giving up "
                          f"when dad has none (default {on[d.shared_cuts]}; the chapter: off)")
     ga.add_argument("--across-components", action=argparse.BooleanOptionalAction,
                     default=None, help="a tree may take its subtree from any of the other "
                     "parent's trees, not only the same component's "
-                    f"(default {on[d.across_components]}; the chapter: off)")
+                    f"(default {on[GENOME_DEFAULTS['tree']['across_components']]}; the "
+                    "chapter: off)")
     ga.add_argument("--internal-cuts", type=_internal, metavar="P|uniform",
                     help="cut above an internal node with probability P, else above a leaf "
                          "(Koza: 0.9); uniform: any edge alike (default "

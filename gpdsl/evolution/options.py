@@ -9,7 +9,13 @@ example creatures; the tables are in ``docs/experiments.md``):
 
 * ``population`` 100, ``generations`` 30: the README demo's budget, 3,000
   evaluations, under a minute on two cores.
-* ``crossover_rate`` 0.9: Koza's customary share of crossover.
+* trees: ``root_crossover`` and ``across_components`` on, ``crossover_rate``
+  0.5, initial depths 2..4 (ramped half-and-half): together, on seeds 0-9, the
+  walker's median rose from 171 to 279 cm with every seed above 100 cm, and
+  figure61 and the crank stayed where they were; fresh seeds 10-19 confirmed it
+  (``experiments/holdout.toml``). None of the four alone did as well.
+  Sequences keep Koza's 0.9 (their one-point crossover is gentler) and have no
+  trees to cut.
 * ``mutation_rate``: the probability that a crossed child is also mutated (an
   uncrossed one always is; see :mod:`gpdsl.evolution.breed`). 1.0 for trees,
   so every child gets the chapter's node-wise mutation at ``p_mut`` 0.05 (it
@@ -26,13 +32,12 @@ example creatures; the tables are in ``docs/experiments.md``):
   667 cm), off for trees (it lost to a fixed 0.2 s).
 * ``no_copies``: on for sequences (a swap of two equal op-codes changes
   nothing; with it and distinct elites the walker's median rose from 667 to
-  699 cm), off for trees, where it lost on the walker. ``root_crossover``, ``shared_cuts`` and ``internal_cuts`` are off: none
-  won on more than one creature.
+  699 cm), off for trees, where it lost on the walker. ``shared_cuts`` and
+  ``internal_cuts`` are off: neither won on more than one creature.
 * limits: :class:`gpdsl.genome.Limits` except ``max_size``, 200 nodes per tree
   rather than 1,000: bloat makes evaluation slower (the compiled controller runs
   120 times per simulated second) long before it makes a better walker.
-* initial trees: ramped half-and-half over depths 2..6 (Koza's 2..6); initial
-  sequences: 1..32 op-codes.
+* initial sequences: 1..32 op-codes.
 * ``seconds`` None: the creature's ``duration``, 10 s by default.
 
 Options whose default depends on the genome are None here until
@@ -73,9 +78,11 @@ DEFAULT_EVERY: dict[str, float] = {"tree": 0.2, "sequence": 0.25}
 #: run of a genome resolves it: :meth:`Options.for_genome`).
 GENOME_DEFAULTS: dict[str, dict[str, Any]] = {
     "tree": {"every": DEFAULT_EVERY["tree"], "evolve_every": False, "no_copies": False,
-             "mutation_rate": 1.0},
+             "mutation_rate": 1.0, "crossover_rate": 0.5, "init_max_depth": 4,
+             "root_crossover": True, "across_components": True},
     "sequence": {"every": DEFAULT_EVERY["sequence"], "evolve_every": True, "no_copies": True,
-                 "mutation_rate": 0.1},
+                 "mutation_rate": 0.1, "crossover_rate": 0.9, "init_max_depth": 6,
+                 "root_crossover": False, "across_components": False},
 }
 
 
@@ -130,7 +137,7 @@ class Options:
     population: int = 100
     generations: int = 30
     seed: int = 0
-    crossover_rate: float = 0.9
+    crossover_rate: float | None = None
     mutation_rate: float | None = None
     p_mut: float = 0.05
     tournament: int = 5
@@ -139,14 +146,14 @@ class Options:
     max_size: int = 200
     max_length: int = 1000
     init_min_depth: int = 2
-    init_max_depth: int = 6
+    init_max_depth: int | None = None
     init_length: int = 32
     seconds: float | None = None
     every: float | None = None
-    root_crossover: bool = False
+    root_crossover: bool | None = None
     shared_cuts: bool = False
     internal_cuts: float | None = None
-    across_components: bool = False
+    across_components: bool | None = None
     no_copies: bool | None = None
     distinct_elites: bool = True
     evolve_every: bool | None = None
@@ -172,8 +179,9 @@ class Options:
         _int("max_size", self.max_size, 1)
         _int("max_length", self.max_length, 1)
         _int("init_min_depth", self.init_min_depth, 1)
-        _int("init_max_depth", self.init_max_depth, self.init_min_depth)
-        if self.init_max_depth > self.max_depth:
+        if self.init_max_depth is not None:
+            _int("init_max_depth", self.init_max_depth, self.init_min_depth)
+        if self.init_max_depth is not None and self.init_max_depth > self.max_depth:
             raise OptionError("{init_max_depth} ({a}) exceeds {max_depth} ({b})",
                               a=self.init_max_depth, b=self.max_depth)
         _int("init_length", self.init_length, 1)
@@ -209,6 +217,10 @@ class Options:
         if genome not in GENOME_DEFAULTS:
             raise ValueError(f"genome must be 'tree' or 'sequence', found {genome!r}")
         fill = {k: v for k, v in GENOME_DEFAULTS[genome].items() if getattr(self, k) is None}
+        if "init_max_depth" in fill:
+            # A default depth never contradicts the given minimum or maximum.
+            fill["init_max_depth"] = min(max(fill["init_max_depth"], self.init_min_depth),
+                                         self.max_depth)
         return self.replace(**fill) if fill else self
 
     @property
