@@ -76,7 +76,7 @@ def executor_arg(text: str) -> str:
 
 
 def register(subparsers: Any) -> None:
-    from gpdsl.evolution.options import DEFAULT_EVERY, GENOME_DEFAULTS, Options
+    from gpdsl.evolution.options import GENOME_DEFAULTS, Options
 
     d = Options()
     p = subparsers.add_parser(
@@ -107,8 +107,8 @@ def register(subparsers: Any) -> None:
     run.add_argument("--every", type=seconds_arg, metavar="S",
                      help="control period of random individuals: trees read their sensors "
                           "every S seconds, sequences play one op-code per S seconds "
-                          f"(default: {DEFAULT_EVERY['tree']} s for trees, "
-                          f"{DEFAULT_EVERY['sequence']} s for sequences; a period below "
+                          f"(default: {GENOME_DEFAULTS['tree']['every']} s for trees, "
+                          f"{GENOME_DEFAULTS['sequence']['every']} s for sequences; a period below "
                           "1/120 s reads every physics step)")
     ga = p.add_argument_group("genetic algorithm")
     ga.add_argument("--crossover-rate", type=_probability, metavar="P",
@@ -135,7 +135,8 @@ def register(subparsers: Any) -> None:
     ga.add_argument("--init-min-depth", type=_integer(1), metavar="N",
                     help=f"ramped half-and-half from this depth (default {d.init_min_depth})")
     ga.add_argument("--init-max-depth", type=_integer(1), metavar="N",
-                    help=f"... to this depth (default {GENOME_DEFAULTS['tree']['init_max_depth']})")
+                    help="... to this depth (default "
+                         f"{GENOME_DEFAULTS['tree']['init_max_depth']})")
     ga.add_argument("--init-length", type=_integer(1), metavar="N",
                     help=f"initial sequences have 1..N op-codes (default {d.init_length})")
     on = {True: "on", False: "off"}

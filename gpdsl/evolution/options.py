@@ -19,11 +19,13 @@ example creatures; the tables are in ``docs/experiments.md``):
 * ``mutation_rate``: the probability that a crossed child is also mutated (an
   uncrossed one always is; see :mod:`gpdsl.evolution.breed`). 1.0 for trees,
   so every child gets the chapter's node-wise mutation at ``p_mut`` 0.05 (it
-  beat 0.1 on figure61 and walker); 0.1 for sequences, whose mutation is one of
-  the four methods of the chapter and more disruptive.
+  leaned ahead of 0.1 on figure61 and was even on the walker); 0.1 for
+  sequences, whose mutation is one of the four methods of the chapter and more
+  disruptive.
 * ``tournament`` 5 and ``elitism`` 2 with ``distinct_elites``: tournament 5
-  beat 3 on both walking creatures; two different genotypes survive, so a copy
-  of the best does not take the runner-up's slot.
+  leaned ahead of 3 on figure61 and was even on the walker (and helped
+  sequences); two different genotypes survive, so a copy of the best does not
+  take the runner-up's slot.
 * ``every`` (the control period of random individuals): 0.2 s for trees, which
   beat reading the sensors every physics step (gpdsl 0.1, the chapter) by 4x on
   the walker; 0.25 s for sequences, the chapter's tick. ``evolve_every``: on

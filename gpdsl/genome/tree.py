@@ -15,6 +15,7 @@ children. Every pass is iterative: trees may be thousands of levels deep.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -218,8 +219,8 @@ def cross_controllers(mom: A.Controller, dad: A.Controller, rng: np.random.Gener
     """CrossControllers, the chapter's Algorithm 4: for each active component,
     :func:`cross_trees` of mom's and dad's trees *for that component only*
     (trees of different components are never mixed, unless ``cuts.across``).
-    Components are taken in mom's order. ``bro`` has mom's name, ``every`` and component order, ``sis``
-    dad's. Raises ``ValueError`` when the parents do not have trees for the same
+    Components are taken in mom's order. ``bro`` has mom's name, ``every`` and
+    component order, ``sis`` dad's. Raises ``ValueError`` when the parents do not have trees for the same
     components of the same creature.
     """
     dad_trees = _same_components(mom, dad)
@@ -228,7 +229,7 @@ def cross_controllers(mom: A.Controller, dad: A.Controller, rng: np.random.Gener
     if cuts.across:
         # Each child's tree is crossed with a tree of the other parent drawn
         # among all its components: bro's first (mom's order), then sis's.
-        within = Cuts(cuts.root, cuts.shared, cuts.internal)
+        within = dataclasses.replace(cuts, across=False)
         mom_list = [a.expr for a in mom.assigns]
         dad_list = [a.expr for a in dad.assigns]
         for a in mom.assigns:
