@@ -14,18 +14,19 @@ from __future__ import annotations
 import argparse
 import difflib
 import importlib
-import math
-import os
 import sys
 from collections.abc import Sequence
 
+from gpdsl.console import report, seconds_arg, use_color
 from gpdsl.errors import DslError
 from gpdsl.files import write_atomic
 from gpdsl.syntax.parser import load, parse
 from gpdsl.syntax.printer import WIDTH, format
 from gpdsl.types import check
 
-__all__ = ["main", "report", "seconds_arg"]
+# report, seconds_arg and use_color live in gpdsl.console (the subcommands use
+# them too); they are re-exported here for scripts that imported them from the CLI.
+__all__ = ["main", "build_parser", "report", "seconds_arg", "use_color"]
 
 #: Modules that add subcommands; each has ``register(subparsers)``.
 _COMMAND_MODULES = (
@@ -34,38 +35,6 @@ _COMMAND_MODULES = (
     "gpdsl.show.command",
     "gpdsl.experiment.command",
 )
-
-
-def seconds_arg(text: str) -> float:
-    """argparse type of every ``--seconds``-like option: (0, 3600] seconds."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number of seconds: {text!r}") from None
-    if not (math.isfinite(value) and 0 < value <= 3600):
-        raise argparse.ArgumentTypeError(f"must be between 0 and 3600 seconds, found {text}")
-    return value
-
-
-def _color(stream: object) -> bool:
-    if os.environ.get("NO_COLOR"):
-        return False
-    if os.environ.get("FORCE_COLOR"):
-        return True
-    return bool(getattr(stream, "isatty", lambda: False)())
-
-
-def report(err: DslError, stream: object = None) -> None:
-    """Print every error of ``err`` to ``stream`` (stderr by default)."""
-    out = stream or sys.stderr
-    color = _color(out)
-    for e in err.errors:
-        text = e.render()
-        if color:
-            head, _, rest = text.partition("\n")
-            head = head.replace(": error:", ": \x1b[1;31merror\x1b[0m:", 1)
-            text = f"\x1b[1m{head}\x1b[0m" + ("\n" + rest if rest else "")
-        print(text, file=out)  # type: ignore[arg-type]
 
 
 def _cmd_check(args: argparse.Namespace) -> int:

@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from gpdsl.cli import seconds_arg
+from gpdsl.console import seconds_arg
 
 __all__ = ["register", "OPTION_FLAGS"]
 

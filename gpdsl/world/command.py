@@ -15,7 +15,7 @@ import argparse
 import sys
 from typing import Any
 
-from gpdsl.cli import seconds_arg
+from gpdsl.console import seconds_arg
 from gpdsl.errors import DslError, Pos
 
 __all__ = ["register", "resolve"]
