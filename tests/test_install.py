@@ -1,0 +1,84 @@
+"""gpdsl loads its grammar however it is installed (issue 10, item 11).
+
+A plain checkout on ``PYTHONPATH``, the editable install the tests run under,
+and a built wheel must all find ``gpdsl/grammars/gpdsl.lark``; before, the
+grammar package existed only in the wheel's package mapping, so running from
+the repository root with a non-editable install failed with
+``ModuleNotFoundError: No module named 'gpdsl.grammars'``.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+PROBE = ("import gpdsl, sys; m = gpdsl.check(gpdsl.load(sys.argv[1])); "
+         "print(gpdsl.__file__); print(','.join(d.name for d in m.decls))")
+
+
+def _probe(cwd: Path, pythonpath: str | None) -> list[str]:
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    if pythonpath is not None:
+        env["PYTHONPATH"] = pythonpath
+    # -I would drop the venv's dependencies; -P keeps cwd off sys.path only where
+    # asked, so the checkout case runs from a folder outside the repository.
+    proc = subprocess.run([sys.executable, "-c", PROBE, str(ROOT / "creatures/crank.gp")],
+                          cwd=cwd, env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout.splitlines()
+
+
+def test_a_plain_checkout_on_the_path(tmp_path: Path) -> None:
+    where, names = _probe(tmp_path, str(ROOT))
+    assert Path(where).resolve() == ROOT / "gpdsl" / "__init__.py"
+    assert "crank" in names.split(",")
+
+
+def test_the_editable_install(tmp_path: Path) -> None:
+    where, names = _probe(tmp_path, None)
+    assert Path(where).resolve().is_relative_to(ROOT), "the tests run on an editable install"
+    assert "crank" in names.split(",")
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("wheel")
+    # pip builds in isolation with pyproject.toml's build requirements, exactly
+    # as `pip install .` does on a user's machine.
+    proc = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q",
+                           "-w", str(out), str(ROOT)],
+                          capture_output=True, text=True, timeout=300)
+    if proc.returncode != 0:
+        pytest.fail(f"cannot build the wheel: {proc.stderr[-2000:]}")
+    (found,) = out.glob("gpdsl-*.whl")
+    return found
+
+
+def test_the_wheel_holds_every_package_and_the_grammar(wheel: Path) -> None:
+    names = set(zipfile.ZipFile(wheel).namelist())
+    assert "gpdsl/grammars/gpdsl.lark" in names
+    assert "gpdsl/py.typed" in names
+    for init in (ROOT / "gpdsl").rglob("__init__.py"):
+        assert init.relative_to(ROOT).as_posix() in names, f"{init} is missing from the wheel"
+
+
+def test_an_installed_wheel_from_anywhere(wheel: Path, tmp_path: Path) -> None:
+    site = tmp_path / "site"
+    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps",
+                    "--target", str(site), str(wheel)], check=True, timeout=300,
+                   capture_output=True)
+    # From another folder the wheel's copy is imported ...
+    where, names = _probe(tmp_path, str(site))
+    assert Path(where).resolve().is_relative_to(site.resolve())
+    assert "crank" in names.split(",")
+    # ... and from the repository root the checkout shadows it, which is the case
+    # that used to fail; it must work as well.
+    where, names = _probe(ROOT, str(site))
+    assert Path(where).resolve() == ROOT / "gpdsl" / "__init__.py"
+    assert "crank" in names.split(",")
