@@ -4,6 +4,8 @@ The public API is small:
 
 * :func:`parse`, :func:`load` — source text or a file to an AST;
 * :func:`check` — the strict type checker;
+* :func:`gpdsl.lint.warnings` — located warnings about actuators that provably
+  cannot bend a joint (``gpdsl check`` prints them);
 * :func:`format` — the canonical printer (``parse(format(a)) == a``);
 * :func:`compile` — a checked controller to a fast Python callable;
 * :func:`simplify` — semantics-preserving rewriting of expression trees;
@@ -17,7 +19,8 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from gpdsl.errors import DslError, DslSyntaxError, DslTypeError
+from gpdsl import lint
+from gpdsl.errors import DslError, DslSyntaxError, DslTypeError, DslWarning
 from gpdsl.syntax.parser import load, parse
 from gpdsl.syntax.printer import format
 from gpdsl.types import check
@@ -26,7 +29,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "parse", "load", "check", "format", "compile", "simplify", "evaluate", "evolve",
-    "DslError", "DslSyntaxError", "DslTypeError", "__version__",
+    "DslError", "DslSyntaxError", "DslTypeError", "DslWarning", "lint", "__version__",
 ]
 
 # The later stages pull in numpy and pymunk; import them only when used, so

@@ -4,8 +4,8 @@ Every user mistake is a :class:`~gpdsl.errors.DslError`, printed as
 ``FILE:LINE:COL: error: MESSAGE`` with the source line and a caret; the exit
 code is 1 and there is never a traceback. Usage errors exit 2 (argparse).
 
-Subcommands live next to what they drive (``gpdsl/world/command.py`` for
-``run``, ...): each such module has ``register(subparsers)`` and keeps heavy
+Subcommands live next to what they drive (``gpdsl/evolution/command.py`` for
+``evolve``, ...): each such module has ``register(subparsers)`` and keeps heavy
 imports (numpy, pymunk) inside its handler, so ``gpdsl check`` starts fast.
 """
 
@@ -30,7 +30,7 @@ __all__ = ["main", "build_parser", "report", "seconds_arg", "use_color"]
 
 #: Modules that add subcommands; each has ``register(subparsers)``.
 _COMMAND_MODULES = (
-    "gpdsl.world.command",
+    "gpdsl.show.run",
     "gpdsl.evolution.command",
     "gpdsl.show.command",
     "gpdsl.experiment.command",
@@ -38,18 +38,34 @@ _COMMAND_MODULES = (
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
+    # Warnings (gpdsl.lint) are printed for files that check; like ruff's and
+    # mypy's notes they never change the exit status, which says "well typed".
+    from gpdsl.lint import warnings
+
     failed = 0
+    warned = 0
+    color = use_color(sys.stderr)
     for path in args.files:
         try:
-            check(load(path))
+            module = check(load(path))
         except DslError as err:
             report(err)
             failed += 1
+            continue
+        for w in warnings(module):
+            text = w.render()
+            if color:  # as report() paints errors, in yellow
+                head, _, rest = text.partition("\n")
+                head = head.replace(": warning:", ": \x1b[1;33mwarning\x1b[0m:", 1)
+                text = f"\x1b[1m{head}\x1b[0m" + ("\n" + rest if rest else "")
+            print(text, file=sys.stderr)
+            warned += 1
+    noted = f", {warned} warning{'s' if warned != 1 else ''}" if warned else ""
     if failed:
-        print(f"{failed} of {len(args.files)} file(s) failed", file=sys.stderr)
+        print(f"{failed} of {len(args.files)} file(s) failed{noted}", file=sys.stderr)
         return 1
     if not args.quiet:
-        print(f"{len(args.files)} file(s) ok")
+        print(f"{len(args.files)} file(s) ok{noted}")
     return 0
 
 

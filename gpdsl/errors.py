@@ -2,13 +2,17 @@
 
 The CLI prints them as ``FILE:LINE:COL: error: MESSAGE`` followed by the source
 line and a caret, the way compilers and ruff do, and never as a traceback.
+
+A :class:`DslWarning` (from :mod:`gpdsl.lint`) is located and printed the same
+way, with ``warning`` for ``error``; it is never raised: a program with
+warnings is still a valid program.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-__all__ = ["DslError", "DslSyntaxError", "DslTypeError", "Pos"]
+__all__ = ["DslError", "DslSyntaxError", "DslTypeError", "DslWarning", "Pos"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -19,6 +23,38 @@ class Pos:
     column: int
     end_line: int | None = None
     end_column: int | None = None
+
+
+def _locate(pos: Pos | None, text: str | None) -> tuple[int, int, str | None]:
+    """Line, column and source line of ``pos`` in ``text`` (0, 0, None: nowhere)."""
+    line = pos.line if pos else 0
+    column = pos.column if pos else 0
+    source_line = None
+    if text is not None and line > 0:
+        lines = text.splitlines()
+        if line <= len(lines):
+            source_line = lines[line - 1]
+    return line, column, source_line
+
+
+def _render(severity: str, message: str, filename: str, line: int, column: int,
+            source_line: str | None) -> str:
+    """``FILE:LINE:COL: SEVERITY: MESSAGE`` plus the source line and a caret, or
+    ``FILE: SEVERITY: MESSAGE`` when there is no line (a file or a folder)."""
+    if line <= 0:  # about a file or folder as a whole: no place to show
+        return f"{filename}: {severity}: {message}"
+    head = f"{filename}:{line}:{column}: {severity}: {message}"
+    if source_line is None:
+        return head
+    text = source_line.rstrip("\n").expandtabs(1)
+    if len(text) > 200:  # a line of binary junk must not flood the terminal
+        start = max(0, column - 100)
+        text = text[start : start + 200]
+        caret_col = column - start
+    else:
+        caret_col = column
+    caret = " " * max(0, caret_col - 1) + "^"
+    return f"{head}\n    {text}\n    {caret}"
 
 
 class DslError(Exception):
@@ -49,20 +85,8 @@ class DslError(Exception):
     def render(self) -> str:
         """``FILE:LINE:COL: error: MESSAGE`` plus the source line and a caret, or
         ``FILE: error: MESSAGE`` for an error with no line (a file or a folder)."""
-        if self.line <= 0:  # about a file or folder as a whole: no place to show
-            return f"{self.filename}: error: {self.message}"
-        head = f"{self.filename}:{self.line}:{self.column}: error: {self.message}"
-        if self.source_line is None:
-            return head
-        text = self.source_line.rstrip("\n").expandtabs(1)
-        if len(text) > 200:  # a line of binary junk must not flood the terminal
-            start = max(0, self.column - 100)
-            text = text[start : start + 200]
-            caret_col = self.column - start
-        else:
-            caret_col = self.column
-        caret = " " * max(0, caret_col - 1) + "^"
-        return f"{head}\n    {text}\n    {caret}"
+        return _render("error", self.message, self.filename, self.line, self.column,
+                       self.source_line)
 
     def __str__(self) -> str:
         return self.render()
@@ -72,13 +96,7 @@ class DslError(Exception):
         cls, message: str, pos: Pos | None, filename: str, text: str | None
     ) -> DslError:
         """Build an error at ``pos`` in ``text`` (the whole source of ``filename``)."""
-        line = pos.line if pos else 0
-        column = pos.column if pos else 0
-        source_line = None
-        if text is not None and line > 0:
-            lines = text.splitlines()
-            if line <= len(lines):
-                source_line = lines[line - 1]
+        line, column, source_line = _locate(pos, text)
         return cls(message, filename, line, column, source_line)
 
 
@@ -88,3 +106,34 @@ class DslSyntaxError(DslError):
 
 class DslTypeError(DslError):
     """The program parses but is ill-typed, names something unknown, or cannot be built."""
+
+
+@dataclass(frozen=True, slots=True)
+class DslWarning:
+    """Something legal but almost certainly a mistake, located in its source.
+
+    Same ``filename``/``line``/``column``/``message``/``source_line`` as a
+    :class:`DslError`, rendered ``FILE:LINE:COL: warning: MESSAGE`` with the
+    source line and a caret. Not an exception: warnings are returned
+    (:func:`gpdsl.lint.warnings`), never raised.
+    """
+
+    message: str
+    filename: str = "<string>"
+    line: int = 0
+    column: int = 0
+    source_line: str | None = field(default=None, compare=False, repr=False)
+
+    def render(self) -> str:
+        return _render("warning", self.message, self.filename, self.line, self.column,
+                       self.source_line)
+
+    def __str__(self) -> str:
+        return self.render()
+
+    @classmethod
+    def at(cls, message: str, pos: Pos | None, filename: str,
+           text: str | None) -> DslWarning:
+        """A warning at ``pos`` in ``text`` (the whole source of ``filename``)."""
+        line, column, source_line = _locate(pos, text)
+        return cls(message, filename, line, column, source_line)

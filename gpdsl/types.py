@@ -22,8 +22,8 @@ from gpdsl.errors import DslTypeError, Pos
 from gpdsl.syntax import ast as A
 from gpdsl.syntax.ast import Type
 
-__all__ = ["check", "check_creature", "check_controller", "check_expr", "root_type",
-           "JOINT_TOLERANCE"]
+__all__ = ["check", "check_creature", "check_controller", "check_expr", "point_xy",
+           "root_type", "JOINT_TOLERANCE"]
 
 #: Two bone points closer than this (in world units, cm) coincide for a joint.
 JOINT_TOLERANCE = 1e-6
@@ -65,7 +65,8 @@ def _finite(values: Iterable[float]) -> bool:
     return all(isinstance(v, (int, float)) and math.isfinite(v) for v in values)
 
 
-def _point_xy(bone: A.Bone, where: str) -> tuple[float, float]:
+def point_xy(bone: A.Bone, where: str) -> tuple[float, float]:
+    """Where a bone's ``start``, ``mid`` or ``end`` is drawn."""
     (x0, y0), (x1, y1) = bone.start, bone.end
     if where == "start":
         return (x0, y0)
@@ -140,7 +141,7 @@ def _check_creature(c: A.Creature, err: _Errors) -> None:
                     err.add(f"joint '{p.name}' joins bone '{ba.name}' to itself; expected "
                             "two different bones", p.pos)
                 else:
-                    pa, pb = _point_xy(ba, p.a.where), _point_xy(bb, p.b.where)
+                    pa, pb = point_xy(ba, p.a.where), point_xy(bb, p.b.where)
                     gap = math.dist(pa, pb)
                     if gap > JOINT_TOLERANCE * max(1.0, extent):
                         err.add(
