@@ -14,7 +14,16 @@
    ``move`` (a matched node under a different parent or at another child index:
    swapped then/else branches and swapped operands), ``delete`` and ``insert``
    of maximal unmatched regions, and ``replace`` where a deleted and an inserted
-   region sit at the same place (what one-point crossover does).
+   region sit at the same place (what one-point crossover does), the root
+   included.
+
+What the script leaves unsaid is implied, so it can be replayed top-down on
+the new tree's paths: a matched node that is not moved is either carried along
+with its parent (the matched parent's child at the same index) or, when its new
+parent was inserted, kept where it was (the node at the same path in the old
+tree: ``x + y -> x > y`` replaces the operator node and keeps both operands, and
+says no ``move (0) -> (0)``). Deleted and inserted regions count only their
+unmatched nodes; their text is the whole subtree.
 
 Everything is iterative; the cost is near-linear in the tree sizes.
 """
@@ -28,7 +37,7 @@ from dataclasses import dataclass, field
 from gpdsl.syntax import ast as A
 from gpdsl.syntax.printer import _flat
 
-__all__ = ["Action", "diff_trees", "match_trees"]
+__all__ = ["Action", "diff_trees", "diff_and_match", "match_trees"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -325,8 +334,14 @@ def match_trees(a: A.Expr, b: A.Expr) -> dict[A.Path, A.Path]:
 
 def diff_trees(a: A.Expr, b: A.Expr) -> list[Action]:
     """The edit script turning ``a`` into ``b`` (empty when they are equal)."""
+    return diff_and_match(a, b)[0]
+
+
+def diff_and_match(a: A.Expr, b: A.Expr) -> tuple[list[Action], dict[A.Path, A.Path]]:
+    """The edit script of :func:`diff_trees` and the mapping of :func:`match_trees`
+    it was made from (what `gpdsl diff` needs to mark the nodes it kept)."""
     if a == b:
-        return []
+        return [], {p: p for p, _ in A.walk(a)}
     m = _Matcher(a, b)
     m.top_down()
     m.bottom_up()
@@ -334,11 +349,15 @@ def diff_trees(a: A.Expr, b: A.Expr) -> list[Action]:
     actions: list[Action] = []
     # Moves: a matched node whose parent pair is not matched, or that sits at
     # another child index (trees have fixed arity, so a slot is a position:
-    # swapped operands and swapped then/else branches are moves).
+    # swapped operands and swapped then/else branches are moves). Not a move:
+    # a node at its own path under an inserted parent, the parent having been
+    # replaced around it; the replay rule above keeps it in place.
     moved: set[int] = set()
     for i, j in m.m1.items():
         pa, pb = ia.parent[i], ib.parent[j]
         if pa < 0 and pb < 0:
+            continue
+        if pb >= 0 and pb not in m.m2 and ia.paths[i] == ib.paths[j]:
             continue
         if pa < 0 or pb < 0 or m.m1.get(pa) != pb or ia.paths[i][-1] != ib.paths[j][-1]:
             moved.add(i)
@@ -353,16 +372,19 @@ def diff_trees(a: A.Expr, b: A.Expr) -> list[Action]:
     deleted = _regions(ia, m.m1)
     inserted = _regions(ib, m.m2)
     # A deleted and an inserted region at the same place: one replaced subtree.
-    by_place = {}
+    # Keyed by (old parent, child index); the two roots are the same place too.
+    by_place: dict[tuple[int, int], tuple[int, int]] = {}
     for top, n in inserted:
         p = ib.parent[top]
-        if p >= 0 and p in m.m2:
+        if p < 0:
+            by_place[(-1, 0)] = (top, n)
+        elif p in m.m2:
             by_place[(m.m2[p], ib.children[p].index(top))] = (top, n)
     used_ins: set[int] = set()
     for top, n in deleted:
         p = ia.parent[top]
-        key = (p, ia.children[p].index(top)) if p >= 0 else None
-        if key is not None and key in by_place:
+        key = (p, ia.children[p].index(top)) if p >= 0 else (-1, 0)
+        if key in by_place:
             itop, inn = by_place[key]
             used_ins.add(itop)
             actions.append(Action("replace", ia.paths[top], ib.paths[itop], _flat(ia.nodes[top]),
@@ -375,7 +397,7 @@ def diff_trees(a: A.Expr, b: A.Expr) -> list[Action]:
     order = {"replace": 0, "delete": 1, "insert": 2, "update": 3, "move": 4}
     actions.sort(key=lambda x: (x.old_path if x.old_path is not None else x.new_path or (),
                                 order[x.kind]))
-    return actions
+    return actions, {ia.paths[i]: ib.paths[j] for i, j in sorted(m.m1.items())}
 
 
 def _regions(ix: _Index, mapped: dict[int, int]) -> list[tuple[int, int]]:
