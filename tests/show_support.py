@@ -141,6 +141,20 @@ def fake_run(root: Path, creature: str = "walker", genome: str = "tree",
     return root
 
 
+def lengthen_best(rundir: Path, times: int) -> None:
+    """Make the run's best program (a sequence) ``times`` times as long, as a long
+    evolved program is: its text then runs to dozens of lines."""
+    text = (rundir / "best.gp").read_text(encoding="utf-8")
+    module = parse(text)
+    best = module.find("best")
+    assert isinstance(best, A.Sequence)
+    longer = dataclasses.replace(best, codes=best.codes * times)
+    # the creature, then the sequence with its leading "# fitness: ..." comment
+    head = text[:text.index("# fitness: ")]
+    (rundir / "best.gp").write_text(head + format(longer), encoding="utf-8")
+    check(parse((rundir / "best.gp").read_text(encoding="utf-8")))
+
+
 def _simplify(decl: Any) -> Any:
     if isinstance(decl, A.Sequence):
         return decl
@@ -183,3 +197,60 @@ def embedded_scene(page: str) -> dict[str, Any]:
                   re.S)
     assert m, "no embedded scene"
     return json.loads(m.group(1))
+
+
+# --- pictures: one GIF frame, and where a world point is in it --------------------------
+
+def still(sc: dict[str, Any], k: int = 0, **states: int) -> dict[str, Any]:
+    """The scene cut to its frame ``k`` alone (a one-frame GIF), with the named
+    components' states set: ``still(sc, 0, fl=0, fr=2)``."""
+    frames = {key: [v[k]] for key, v in sc["frames"].items()}
+    names = [c["name"] for c in sc["components"]]
+    row = list(frames["states"][0])
+    for name, st in states.items():
+        row[names.index(name)] = st
+    frames["states"] = [row]
+    return dict(sc, frames=frames, seconds=0.0)
+
+
+def picture(sc: dict[str, Any], size: tuple[int, int] = (480, 270)) -> Any:
+    """The first GIF frame of ``sc`` as an RGB image."""
+    from gpdsl.show.gif import render_frames
+
+    return render_frames(sc, 10.0, size)[0].convert("RGB")
+
+
+def on_screen(sc: dict[str, Any], p: tuple[float, float], size: tuple[int, int] = (480, 270),
+              k: int = 0) -> tuple[float, float]:
+    """Where the world point ``p`` (cm) is drawn in frame ``k`` of a ``size`` GIF."""
+    from gpdsl.show.scene import view_scale
+
+    w, h = size
+    s = view_scale(sc["view"], w, h)
+    return ((p[0] - sc["frames"]["cam"][k]) * s + w / 2, h * (1 - sc["view"]["floor"]) - p[1] * s)
+
+
+def joint_on_screen(sc: dict[str, Any], name: str, size: tuple[int, int] = (480, 270),
+                    k: int = 0) -> tuple[float, float]:
+    from gpdsl.show.scene import world_point
+
+    j = next(j for j in sc["joints"] if j["name"] == name)
+    return on_screen(sc, world_point(sc["frames"]["bones"][k], j["bone"], j["at"]), size, k)
+
+
+def colours_near(im: Any, p: tuple[float, float], r: float, inside: float = 0.0
+                 ) -> dict[tuple[int, int, int], int]:
+    """How many pixels of each colour ``im`` has between ``inside`` and ``r`` pixels
+    from ``p``."""
+    out: dict[tuple[int, int, int], int] = {}
+    for y in range(max(0, int(p[1] - r)), min(im.size[1], int(p[1] + r) + 2)):
+        for x in range(max(0, int(p[0] - r)), min(im.size[0], int(p[0] + r) + 2)):
+            if inside <= ((x + 0.5 - p[0]) ** 2 + (y + 0.5 - p[1]) ** 2) ** 0.5 <= r:
+                c = im.getpixel((x, y))
+                out[c] = out.get(c, 0) + 1
+    return out
+
+
+def rgb(color: str) -> tuple[int, int, int]:
+    c = color.lstrip("#")
+    return (int(c[0:2], 16), int(c[2:4], 16), int(c[4:6], 16))

@@ -10,18 +10,21 @@ import math
 import re
 from html.parser import HTMLParser
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gpdsl import check, format, parse
 from gpdsl.show.chart import nice_ticks
 from gpdsl.show.player import json_for_html, player_page, source_html
-from gpdsl.show.scene import CAMERA_WINDOW, scene, spring_path, view_scale, world_point
+from gpdsl.show.scene import (CAMERA_WINDOW, MOTOR_COLORS, STATE_COLORS, claw_radii, display_cm,
+                              motor_glyph, ring_radius, scene, spring_path, view_scale,
+                              world_point)
 from gpdsl.strategies import controllers, creatures, sequences
 from gpdsl.syntax import ast as A
 from gpdsl.world.simulate import evaluate
 from tests.conftest import examples
-from tests.show_support import embedded_scene, external_refs
+from tests.show_support import embedded_scene, example, external_refs
 
 json_values = st.recursive(
     st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False, allow_infinity=False)
@@ -218,3 +221,136 @@ def test_comments_inside_a_sequence_are_kept_escaped_and_not_marked() -> None:
     out = source_html(seq)
     assert out.count('class="gp-op"') == len(seq.codes) == 7
     assert "&lt;!-- &lt;/style&gt;&lt;/pre&gt; --&gt;" in out  # the comment kept, escaped
+
+
+# --- issue 10: read-outs, motors, shared anchors, the code pane -------------------------
+
+@pytest.mark.parametrize(("x", "text"), [
+    (-6.54012e-09, "0.0 cm"), (-0.04, "0.0 cm"), (0.0, "0.0 cm"), (-0.0, "0.0 cm"),
+    (0.05000001, "0.1 cm"), (-0.06, "-0.1 cm"), (12.345, "12.3 cm"), (-186.27, "-186.3 cm"),
+    (0.25, "0.3 cm"), (-0.25, "-0.3 cm"), (1e7, "10000000.0 cm"),
+    (-1e22, "-1" + "0" * 22 + ".0 cm"), (float("inf"), "inf cm")])
+def test_display_cm_rounds_and_never_shows_minus_zero(x: float, text: str) -> None:
+    assert display_cm(x) == text
+
+
+@given(st.floats(-1e6, 1e6) | st.floats(allow_nan=False, allow_infinity=False))
+def test_display_cm_is_within_a_twentieth(x: float) -> None:
+    text = display_cm(x)
+    assert text.endswith(" cm") and not text.startswith("-0.0")
+    assert abs(float(text[:-3]) - x) <= 0.05 + 1e-9 * max(1.0, abs(x))
+
+
+def _example_scene(name: str, controller: str, seconds: float = 0.5) -> tuple[dict, object]:
+    module = example(name)
+    creature = module.creature(name)
+    r = evaluate(creature, module.find(controller), seconds, trajectory=True)
+    return scene(r.trajectory, creature, fitness=r.fitness, distance=r.distance), module
+
+
+def test_the_summary_rounds_a_distance_that_did_not_move() -> None:
+    sc, module = _example_scene("crank", "roll", 0.1)
+    sc = dict(sc, distance=-6.54012e-09, fitness=1.0)
+    page = player_page(sc, module.find("roll"))
+    meta = re.search(r'<p class="gp-meta">([^<]*)</p>', page).group(1)
+    assert "distance 0.0 cm" in meta and "e-09" not in meta and "-0.0" not in meta
+    # the player's script rounds the same way (run in Chromium by test_browser.py)
+    assert 'return (t === "-0.0" ? "0.0" : t) + " cm"' in page
+    assert '"  distance " + cm(d)' in page and ".toFixed(1) + \" cm\"" not in page
+
+
+def test_components_that_share_a_place_get_nested_rings() -> None:
+    sc, _ = _example_scene("walker", "trot")
+    ring = {c["name"]: c["ring"] for c in sc["components"]}
+    # the left and right legs of a pair hang from one point (back.end / back.start)
+    assert ring == {"fl": 0, "fr": 1, "bl": 0, "br": 1,
+                    "fl_foot": 0, "fr_foot": 1, "bl_foot": 0, "br_foot": 1}
+    for u, s in ((1.0, 1.0), (2.0, 5.0), (1.5, 0.2)):
+        assert ring_radius(1, u, s) - ring_radius(0, u, s) >= 3 * u + u  # a 3u stroke, a gap
+        (g0, r0), (g1, r1) = claw_radii(0, u, s), claw_radii(1, u, s)
+        assert g1 > g0 and r1 - r0 >= 1.5 * u + u
+    crank, _ = _example_scene("crank", "roll")
+    assert [(c["name"], c["kind"], c["ring"]) for c in crank["components"]] == \
+        [("kick", "angular", 0), ("spin", "motor", 0)]
+
+
+def _turn(c: tuple[float, float], p: tuple[float, float], q: tuple[float, float]) -> float:
+    # > 0: from p to q is clockwise on screen (y grows downwards)
+    return (p[0] - c[0]) * (q[1] - c[1]) - (p[1] - c[1]) * (q[0] - c[0])
+
+
+def test_a_motor_glyph_points_the_way_it_turns() -> None:
+    c = (100.0, 50.0)
+    for state, sign in ((2, 1), (0, -1)):
+        arc, head = motor_glyph(c, 10.0, state)
+        assert all(abs(math.dist(c, p) - 10.0) < 1e-9 for p in arc)
+        assert len(head) == 3
+        base = ((head[0][0] + head[2][0]) / 2, (head[0][1] + head[2][1]) / 2)
+        assert sign * _turn(c, base, head[1]) > 0
+        # the head sits at the leading end of the arc
+        assert math.dist(base, arc[-1] if state == 2 else arc[0]) < 1e-9
+    arc, head = motor_glyph(c, 10.0, 1)
+    assert head == [] and len(arc) == 25
+    # the gap at the top is what tells a motor from an angular spring's closed ring
+    assert min(p[1] for p in arc) > c[1] - 10.0 + 1e-3
+
+
+def _legend_groups(page: str) -> dict[str, list[tuple[str, str]]]:
+    legend = re.search(r'<div class="gp-legend">(.*?)</div>', page).group(1)
+    groups: dict[str, list[tuple[str, str]]] = {}
+    key = ""
+    for m in re.finditer(r'<span data-kind="(\w+)">|<i class="([^"]+)" style="([^"]+)"></i>'
+                         r'([^<]*)', legend):
+        if m.group(1):
+            key = m.group(1)
+            groups[key] = []
+        elif key and m.group(4) not in ("claw gripping", "centre of mass"):
+            groups[key].append((m.group(2), m.group(3)))
+    return groups
+
+
+def test_the_legend_tells_motors_from_angular_springs() -> None:
+    sc, module = _example_scene("crank", "roll")
+    page = player_page(sc, module.find("roll"))
+    groups = _legend_groups(page)
+    assert set(groups) == {"angular", "motor"}
+    assert [c for c, _ in groups["angular"]] == ["gp-swatch gp-ring"] * 3
+    assert [c for c, _ in groups["motor"]] == ["gp-swatch gp-rotor"] * 3
+    ring_colours = [re.search(r"border-color:(#\w+)", s).group(1) for _, s in groups["angular"]]
+    rotor_colours = [re.search(r"border-color:(#\w+)", s).group(1) for _, s in groups["motor"]]
+    assert ring_colours == list(STATE_COLORS) and rotor_colours == list(MOTOR_COLORS)
+    assert not set(ring_colours) & set(rotor_colours)
+    assert "reverse \u21ba" in page and "forward \u21bb" in page
+    # the states table colours a motor's chip with the motor's colours (in the script)
+    assert 'if (kind === "motor") return ST.motor[st]' in page
+
+
+def test_every_source_line_is_a_block_with_its_indentation() -> None:
+    module = example("walker")
+    for decl in (module.find("trot"), module.find("march")):
+        out = source_html(decl)
+        lines = re.findall(r'<span class="gp-line" style="--gp-in:(\d+)">', out)
+        text = format(decl).rstrip("\n").split("\n")
+        assert [int(n) for n in lines] == [len(t) - len(t.lstrip(" ")) for t in text]
+        assert _plain(out) == "\n".join(text)
+
+
+def test_source_hooks_follow_the_scene_order_not_the_assignment_order() -> None:
+    # trot assigns fl, br, fr, bl, then the feet; the scene lists the feet first
+    sc, module = _example_scene("walker", "trot", 0.1)
+    page = player_page(sc, module.find("trot"))
+    marked = re.findall(r'<span class="gp-comp" data-c="(\d+)">([^<]*)</span>', page)
+    assert len(marked) == 8
+    assert all(sc["components"][int(i)]["name"] == name for i, name in marked)
+    assert [int(i) for i, _ in marked] != list(range(8))
+
+
+def test_the_script_draws_glyphs_with_the_scene_formulas() -> None:
+    # the player's JavaScript repeats scene.py's constants: they must not drift apart
+    from gpdsl.show.assets import PLAYER_JS
+    from gpdsl.show.scene import MOTOR_GAP, RING_STEP
+
+    assert f"ring * {RING_STEP:g} * u" in PLAYER_JS
+    assert f"ring * {0.75 * RING_STEP:g} * u" in PLAYER_JS
+    assert math.isclose(MOTOR_GAP, math.pi / 3) and "gap = Math.PI / 3" in PLAYER_JS
+    assert "tip = end + (st === 2 ? 0.55 : -0.55)" in PLAYER_JS

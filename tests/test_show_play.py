@@ -4,6 +4,7 @@ run-directory specs, and every mistake a located error (exit 1, no traceback).""
 from __future__ import annotations
 
 import io
+import math
 import os
 import re
 import subprocess
@@ -16,11 +17,13 @@ from hypothesis import strategies as st
 from PIL import Image
 
 from gpdsl.cli import main
-from gpdsl.show.gif import _durations, frame_count, gif_bytes
-from gpdsl.show.scene import scene
+from gpdsl.show.gif import _durations, frame_count, gif_bytes, render_frames, ruler_labels
+from gpdsl.show.scene import (MOTOR_COLORS, STATE_COLORS, STYLE, claw_radii, display_cm,
+                              ring_radius, scene, view_scale, world_point)
 from gpdsl.world.simulate import evaluate
 from tests.conftest import examples
-from tests.show_support import CREATURES, EXAMPLES, embedded_scene, example, external_refs
+from tests.show_support import (CREATURES, EXAMPLES, colours_near, embedded_scene, example,
+                                external_refs, joint_on_screen, on_screen, picture, rgb, still)
 
 CASES = [(name, ctl.name, type(ctl).__name__) for name in EXAMPLES
          for ctl in example(name).controllers]
@@ -179,7 +182,7 @@ def test_file_colon_name_names_the_controller(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(("argv", "message"), [
     (["--controller", "nope"], "no controller 'nope'"),
-    ([], "2 controllers to choose from (trot, march)"),
+    ([], "2 controllers to choose from ('trot', 'march')"),
     (["--controller", "trot", "--creature", "ghost"], "no creature 'ghost'"),
     (["--controller", "trot", "--no-html", "--no-gif"], "leave nothing to write"),
     (["--controller", "trot", "--out", "/nonexistent-dir/x"], "no such directory"),
@@ -208,3 +211,90 @@ def test_syntax_error_is_located_without_traceback(tmp_path: Path) -> None:
     assert re.search(r"bad\.gp:3:1: error: ", proc.stderr), proc.stderr
     assert "Traceback" not in proc.stderr
     assert list(tmp_path.iterdir()) == [bad]
+
+
+# --- issue 10: motors, shared anchors, the ruler ----------------------------------------
+
+def _scene_of(name: str, controller: str, seconds: float) -> dict:
+    m = example(name)
+    r = evaluate(m.creature(name), m.find(controller), seconds, trajectory=True)
+    return scene(r.trajectory, m.creature(name))
+
+
+SIZE = (480, 270)
+U = max(1.0, SIZE[1] / 360)  # one design pixel, in output pixels
+
+
+def test_the_gif_draws_a_motor_unlike_an_angular_spring() -> None:
+    sc = _scene_of("crank", "roll", 0.2)
+    s = view_scale(sc["view"], *SIZE)
+    r = ring_radius(0, U, s) * 1.5 + 3 * U  # the ring, its stroke and the arrowhead
+    hub, hip = joint_on_screen(sc, "hub"), joint_on_screen(sc, "hip")
+    assert math.dist(hub, hip) > 2 * r
+    # both "stretch"/"forward": the same state index, which used to mean one colour
+    im = picture(still(sc, kick=2, spin=2))
+    at_hub, at_hip = colours_near(im, hub, r), colours_near(im, hip, r)
+    assert at_hub.get(rgb(MOTOR_COLORS[2]), 0) > 10
+    assert rgb(STATE_COLORS[2]) not in at_hub
+    assert at_hip.get(rgb(STATE_COLORS[2]), 0) > 10 and rgb(MOTOR_COLORS[2]) not in at_hip
+    # forward, off and reverse are three different pictures, not three colours of one
+    shapes = []
+    for st in (0, 1, 2):
+        near = picture(still(sc, spin=st))
+        shapes.append({(x, y) for x in range(int(hub[0] - r), int(hub[0] + r) + 1)
+                       for y in range(int(hub[1] - r), int(hub[1] + r) + 1)
+                       if near.getpixel((x, y)) == rgb(MOTOR_COLORS[st])})
+    reverse, off, forward = shapes
+    assert reverse != forward and len(off) < min(len(reverse), len(forward))
+    mirrored = {(round(2 * hub[0]) - x - 1, y) for x, y in forward}
+    assert len(mirrored & reverse) > 0.5 * len(reverse)  # the same arrow, turned round
+
+
+def test_the_gif_keeps_both_hips_and_both_feet_of_a_pair_visible() -> None:
+    sc = _scene_of("walker", "trot", 0.2)
+    s = view_scale(sc["view"], *SIZE)
+    # front left contracted (red), front right stretched (blue): one point in 2D
+    im = picture(still(sc, fl=0, fr=2, bl=2, br=0, fl_foot=1, fr_foot=0))
+    for joint in ("fl_hip", "bl_hip"):
+        near = colours_near(im, joint_on_screen(sc, joint), ring_radius(1, U, s) + 3 * U)
+        assert near.get(rgb(STATE_COLORS[0]), 0) > 10, joint
+        assert near.get(rgb(STATE_COLORS[2]), 0) > 10, joint
+    # the released left foot's circle shows inside the gripping right foot's disc
+    foot = next(c for c in sc["components"] if c["name"] == "fl_foot")
+    p = on_screen(sc, world_point(sc["frames"]["bones"][0], foot["bone"], foot["at"]))
+    inner = colours_near(im, p, claw_radii(0, U, s)[0] - 2.5 * U)  # inside any disc's edge
+    assert inner.get(rgb(STYLE["claw_edge"]), 0) > 5
+    assert inner.get(rgb(STYLE["claw_grip"]), 0) > 5
+
+
+def test_the_gif_ruler_labels_are_never_cut_at_the_edges() -> None:
+    sc = _scene_of("walker", "march", 3.0)
+    w, h = SIZE
+    drawn = 0
+    for k in range(0, len(sc["frames"]["t"]), 3):
+        for label, (x0, y0, x1, y1) in ruler_labels(sc, SIZE, k):
+            drawn += 1
+            assert 0 <= x0 < x1 <= w and 0 <= y0 < y1 <= h, (k, label)
+    assert drawn > 100
+    # and in the pixels: no label colour in the edge columns under the floor line
+    floor = rgb(STYLE["floor"])
+    top = math.ceil(h * (1 - sc["view"]["floor"]) + 10 * U)
+    frames = render_frames(sc, 20.0, SIZE)
+    assert len(frames) == 61
+    for k, frame in enumerate(frames):
+        im = frame.convert("RGB")
+        for x in (0, 1, w - 2, w - 1):
+            for y in range(top, h - math.ceil(4 * U)):
+                assert im.getpixel((x, y)) == floor, (k, x, y)
+
+
+def test_the_gif_clock_never_shows_minus_zero() -> None:
+    sc = _scene_of("crank", "roll", 0.1)
+    assert display_cm(-0.04) == "0.0 cm"
+    # a centre of mass a hair behind the start: the HUD reads 0.0 cm, like the page
+    frames = dict(sc["frames"], com=[[sc["start"] - 0.04, c[1]] for c in sc["frames"]["com"]])
+    a = picture(still(dict(sc, frames=frames)))
+    frames["com"] = [[sc["start"], c[1]] for c in sc["frames"]["com"]]
+    b = picture(still(dict(sc, frames=frames)))
+    hud = (0, 0, SIZE[0] // 2, SIZE[1] // 6)
+    assert a.crop(hud).tobytes() == b.crop(hud).tobytes()

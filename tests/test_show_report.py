@@ -18,7 +18,7 @@ from gpdsl.cli import main
 from gpdsl.show.report import _sane_stats
 from gpdsl.world.simulate import PENALTY
 from tests.conftest import examples
-from tests.show_support import CREATURES, embedded_scene, external_refs, fake_run
+from tests.show_support import CREATURES, embedded_scene, external_refs, fake_run, lengthen_best
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +61,7 @@ def test_report_of_a_tree_run(tree_run: Path, tmp_path: Path, capsys) -> None:
     best = (tree_run / "best.gp").read_text()
     assert "controller best for walker every 0.4 {" in page
     assert gens[-1]["best_name"] in page and gens[-2]["best_name"] in page
-    diff = page[page.index('class="gp-diff"'):page.index("The best program, played")]
+    diff = page[page.index('class="gp-diff"'):page.index('id="gp-program"')]
     assert "<del>" in diff and "<ins>" in diff
     assert re.search(r"<h3>fl <small>\(1 update; distance 1\)", diff)
     sc = embedded_scene(page)
@@ -74,7 +74,7 @@ def test_report_of_a_sequence_run(sequence_run: Path, tmp_path: Path, capsys) ->
     page = _report(sequence_run, tmp_path, capsys)
     assert external_refs(page) == []
     assert "sequence best for figure61" in page
-    diff = page[page.index('class="gp-diff"'):page.index("The best program, played")]
+    diff = page[page.index('class="gp-diff"'):page.index('id="gp-program"')]
     assert re.search(r"<del>[a-z_.]+</del>", diff) and re.search(r"<ins>[a-z_.]+</ins>", diff)
     assert page.count('class="gp-op"') == len(embedded_scene(page)["codes"])
 
@@ -84,6 +84,7 @@ def test_report_defaults_to_the_run_directory(tmp_path: Path, capsys) -> None:
     assert main(["report", str(run)]) == 0
     page = (run / "report.html").read_text()
     assert "there is no previous best" in page
+    assert "· 1 generation (0) ·" in page and "generation(s)" not in page
 
 
 def test_hostile_run_metadata_is_escaped(tmp_path: Path, capsys) -> None:
@@ -142,7 +143,7 @@ def test_run_mistakes_are_errors(tree_run: Path, tmp_path: Path, capsys) -> None
     assert main(["report", str(plain)]) == 1
     assert "not a gpdsl run directory" in capsys.readouterr().err
     assert main(["report", str(tmp_path / "missing")]) == 1
-    assert "expected a run directory" in capsys.readouterr().err
+    assert "missing: error: cannot read file" in capsys.readouterr().err
 
 
 def test_report_of_a_run_without_generations(tmp_path: Path, capsys) -> None:
@@ -219,7 +220,57 @@ def test_the_report_says_why_evaluations_were_invalid(tmp_path: Path, capsys) ->
                     noop_mutations=4, copies=0)
     (run / "generations.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines))
     page = _report(run, tmp_path, capsys)
-    assert "3 evaluation(s) were physically invalid" in page
+    assert "3 evaluations were physically invalid" in page
     assert "2: a bone went through the floor; 1: a joint tore apart" in page
     assert "1 looked best until checked after every physics step" in page
     assert "<th>no-op mutations</th>" in page and "<td>4</td>" in page
+
+
+def _program_block(page: str) -> tuple[bool, str, int]:
+    """Whether the best program's block starts open, its summary, and how many
+    source lines it holds."""
+    m = re.search(r'<details class="gp-program" id="gp-program"( open)?><summary>([^<]*)'
+                  r'</summary><pre class="gp-src">(.*?)</pre></details>', page, re.S)
+    assert m, "no program block"
+    return bool(m.group(1)), m.group(2), m.group(3).count('<span class="gp-line"')
+
+
+def test_the_player_and_the_charts_come_before_the_diff_and_the_program(
+        tree_run: Path, tmp_path: Path, capsys) -> None:
+    page = _report(tree_run, tmp_path, capsys)
+    order = [page.index(x) for x in ('class="gp-meta"', 'id="gp-canvas"', 'id="gp-fitness"',
+                                     'id="gp-size"', 'class="gp-diff"', 'id="gp-program"')]
+    assert order == sorted(order)
+    assert "· 3 generations (0\u20132) ·" in page and "the last" not in page
+    # a short program is shown, but can be folded like a long one
+    shown, summary, n = _program_block(page)
+    assert shown and summary == f"best: {n} lines" and 5 < n <= 30
+
+
+def test_a_long_best_program_starts_folded(tmp_path: Path, capsys) -> None:
+    from gpdsl.show.report import LONG_PROGRAM
+
+    run = fake_run(tmp_path / "r", "figure61", "sequence", generations=1, population=2)
+    lengthen_best(run, 40)
+    page = _report(run, tmp_path, capsys)
+    shown, summary, n = _program_block(page)
+    assert not shown and n > LONG_PROGRAM and summary == f"best: {n} lines"
+    assert page.index('id="gp-canvas"') < page.index('id="gp-program"')
+
+
+@pytest.mark.parametrize(("numbers", "text"), [
+    ([0], "1 generation (0)"), ([0, 1], "2 generations (0\u20131)"),
+    (list(range(30)), "30 generations (0\u201329)"), ([5, 6, 7], "3 generations (5\u20137)")])
+def test_generations_text(numbers: list[int], text: str) -> None:
+    from gpdsl.show.report import generations_text
+
+    assert generations_text([{"generation": g} for g in numbers]) == text
+
+
+def test_one_invalid_evaluation_is_singular(tmp_path: Path, capsys) -> None:
+    run = fake_run(tmp_path / "r", "crank", "tree", generations=1, population=2)
+    line = json.loads((run / "generations.jsonl").read_text())
+    line.update(exploded=1, invalid={"floor": 1})
+    (run / "generations.jsonl").write_text(json.dumps(line) + "\n")
+    page = _report(run, tmp_path, capsys)
+    assert "1 evaluation was physically invalid" in page

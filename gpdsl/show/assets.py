@@ -7,7 +7,10 @@ pages stay self-contained: no network, no external script, nothing to fetch.
 The script draws a ``gpdsl-scene/1`` (see :mod:`gpdsl.show.scene`), read from
 the ``<script type="application/json" id="gpdsl-scene">`` element, with the same
 formulas as the GIF writer (``scaleFor`` is ``scene.view_scale``, ``tickStep``
-is ``scene.tick_step``, ``springPath`` is ``scene.spring_path``). It exposes
+is ``scene.tick_step``, ``springPath`` is ``scene.spring_path``, ``ringRadius``,
+``clawRadii``, ``motorGlyph``, ``ruler`` and ``cm`` are ``scene.ring_radius``,
+``scene.claw_radii``, ``scene.motor_glyph``, ``scene.ruler`` and
+``scene.display_cm``). It exposes
 ``window.gpdslPlayer = {frames, seek(k), frame(), time(), play(), pause(),
 playing()}`` so tests (and curious users at the console) can drive it, and
 logs nothing.
@@ -41,12 +44,19 @@ PLAYER_CSS = r"""
 .gp-controls input[type=range] { flex: 1 1 240px; }
 .gp-readout { font: 13px ui-monospace, "DejaVu Sans Mono", Menlo, monospace;
   white-space: pre; min-width: 25em; }
-.gp-legend { display: flex; gap: 14px; flex-wrap: wrap; margin-top: 6px; font-size: 13px;
+.gp-legend { display: flex; gap: 4px 14px; flex-wrap: wrap; margin-top: 6px; font-size: 13px;
   color: #444; }
 .gp-swatch { display: inline-block; width: 12px; height: 12px; border-radius: 3px;
   vertical-align: -1px; margin-right: 4px; border: 1px solid rgba(0,0,0,.25); }
 .gp-side { flex: 2 1 340px; min-width: 280px; }
-.gp-side pre { max-height: 430px; white-space: pre-wrap; overflow-wrap: anywhere; }
+.gp-swatch.gp-ring, .gp-swatch.gp-rotor { background: transparent; border: 3px solid;
+  border-radius: 50%; }
+.gp-side pre { max-height: 430px; }
+/* A long line wraps with a hanging indent: its continuation starts 4 columns
+   right of where the line's text starts (--gp-in is the line's indentation). */
+pre.gp-src { white-space: pre-wrap; overflow-wrap: anywhere; }
+.gp-line { display: block; padding-left: calc((var(--gp-in, 0) + 4) * 1ch);
+  text-indent: calc((var(--gp-in, 0) + 4) * -1ch); }
 .gp-op { border-radius: 3px; padding: 0 1px; }
 .gp-op.gp-active { background: #ffd166; outline: 1px solid #c99700; }
 .gp-comp { border-radius: 3px; padding: 0 3px; color: #fff; }
@@ -102,11 +112,57 @@ PLAYER_JS = r"""
     return pts;
   }
   function stateColor(c, st) {
-    if (S.components[c].kind === "claw") return st === 0 ? ST.claw_grip : ST.states[1];
+    var kind = S.components[c].kind;
+    if (kind === "claw") return st === 0 ? ST.claw_grip : ST.states[1];
+    if (kind === "motor") return ST.motor[st] || ST.motor[1];
     return ST.states[st] || ST.states[1];
   }
   function markLabel(d, step) {
     return step >= 100 ? +(d / 100).toFixed(2) + " m" : Math.round(d) + " cm";
+  }
+  function cm(d) {
+    if (!isFinite(d)) return (isNaN(d) ? "nan" : d > 0 ? "inf" : "-inf") + " cm";
+    var t = d.toFixed(1);
+    return (t === "-0.0" ? "0.0" : t) + " cm";
+  }
+  function ringRadius(ring, u, s) { return Math.max(6 * u, 4.5 * s) + ring * 4 * u; }
+  function clawRadii(ring, u, s) {
+    var base = Math.max(4 * u, 3 * s), extra = ring * 3 * u;
+    return [base + extra, 0.6 * base + extra];
+  }
+  function motorGlyph(c, r, st) {
+    var gap = Math.PI / 3, a0 = -Math.PI / 2 + gap / 2, a1 = a0 + 2 * Math.PI - gap;
+    var arc = [];
+    for (var k = 0; k <= 24; k++) {
+      var a = a0 + (a1 - a0) * k / 24;
+      arc.push([c[0] + r * Math.cos(a), c[1] + r * Math.sin(a)]);
+    }
+    if (st !== 0 && st !== 2) return [arc, []];
+    var end = st === 2 ? a1 : a0, tip = end + (st === 2 ? 0.55 : -0.55);
+    return [arc, [[c[0] + 1.45 * r * Math.cos(end), c[1] + 1.45 * r * Math.sin(end)],
+                  [c[0] + r * Math.cos(tip), c[1] + r * Math.sin(tip)],
+                  [c[0] + 0.55 * r * Math.cos(end), c[1] + 0.55 * r * Math.sin(end)]]];
+  }
+  // the distance marks; a label that would be cut at an edge is left off
+  function ruler(cam, W, floorY, s, u) {
+    var step = tickStep(s, 90 * u), minor = step / 5, pad = 2 * u, out = [];
+    var left = cam - W / 2 / s, right = cam + W / 2 / s;
+    var m0 = Math.floor((left - S.start) / minor), m1 = Math.ceil((right - S.start) / minor);
+    for (var m = m0; m <= m1; m++) {
+      var major = m % 5 === 0;
+      if (!major && minor * s < 6 * u) continue;
+      var x = (S.start + m * minor - cam) * s + W / 2, label = null;
+      if (major) {
+        var text = markLabel(m * minor, step), half = ctx.measureText(text).width / 2;
+        if (x - half >= pad && x + half <= W - pad) label = text;
+      }
+      out.push({x: x, major: major, label: label});
+    }
+    return out;
+  }
+  function poly(pts) {
+    ctx.beginPath(); ctx.moveTo(pts[0][0], pts[0][1]);
+    for (var q = 1; q < pts.length; q++) ctx.lineTo(pts[q][0], pts[q][1]);
   }
 
   function resize() {
@@ -128,19 +184,16 @@ PLAYER_JS = r"""
     ctx.strokeStyle = ST.floor_line; ctx.lineWidth = 2 * u;
     ctx.beginPath(); ctx.moveTo(0, floorY); ctx.lineTo(W, floorY); ctx.stroke();
     // distance marks, counted from the centre of mass at t = 0
-    var step = tickStep(s, 90 * u), minor = step / 5;
-    var left = cam - W / 2 / s, right = cam + W / 2 / s;
     ctx.fillStyle = ST.marks; ctx.strokeStyle = ST.marks;
     ctx.font = Math.round(11 * u) + "px system-ui, sans-serif"; ctx.textAlign = "center";
     ctx.textBaseline = "top";
-    var m0 = Math.floor((left - S.start) / minor), m1 = Math.ceil((right - S.start) / minor);
-    for (var m = m0; m <= m1; m++) {
-      var d = m * minor, x = (S.start + d - cam) * s + W / 2, major = m % 5 === 0;
-      if (!major && minor * s < 6 * u) continue;
-      ctx.lineWidth = major ? 1.5 * u : u;
-      ctx.beginPath(); ctx.moveTo(x, floorY); ctx.lineTo(x, floorY + (major ? 9 : 4) * u);
+    var marks = ruler(cam, W, floorY, s, u);
+    for (var m = 0; m < marks.length; m++) {
+      var mk = marks[m];
+      ctx.lineWidth = mk.major ? 1.5 * u : u;
+      ctx.beginPath(); ctx.moveTo(mk.x, floorY); ctx.lineTo(mk.x, floorY + (mk.major ? 9 : 4) * u);
       ctx.stroke();
-      if (major) ctx.fillText(markLabel(d, step), x, floorY + 11 * u);
+      if (mk.label !== null) ctx.fillText(mk.label, mk.x, floorY + 11 * u);
     }
     var sx = (S.start - cam) * s + W / 2;
     ctx.strokeStyle = ST.start; ctx.lineWidth = u; ctx.setLineDash([4 * u, 4 * u]);
@@ -165,19 +218,21 @@ PLAYER_JS = r"""
     var jpos = S.joints.map(function (j) { return px(wp(pose, j.bone, j.at)); });
     // active components
     for (var c = 0; c < S.components.length; c++) {
-      var comp = S.components[c], col = ST.states[states[c]] || ST.states[1];
+      var comp = S.components[c], col = stateColor(c, states[c]), ring = comp.ring || 0;
       if (comp.kind === "spring") {
         var a = px(wp(pose, comp.a[0], comp.a[1])), e = px(wp(pose, comp.b[0], comp.b[1]));
-        var pts = springPath(a, e, Math.max(6 * u, 3 * s), 6);
         ctx.strokeStyle = col; ctx.lineWidth = 2.5 * u;
-        ctx.beginPath(); ctx.moveTo(pts[0][0], pts[0][1]);
-        for (var q = 1; q < pts.length; q++) ctx.lineTo(pts[q][0], pts[q][1]);
-        ctx.stroke();
-      } else if (comp.kind === "angular" || comp.kind === "motor") {
+        poly(springPath(a, e, Math.max(6 * u, 3 * s), 6)); ctx.stroke();
+      } else if (comp.kind === "angular") {
         var jp = jpos[comp.joint];
         ctx.strokeStyle = col; ctx.lineWidth = 3 * u;
-        ctx.beginPath(); ctx.arc(jp[0], jp[1], Math.max(6 * u, 4.5 * s), 0, 2 * Math.PI);
+        ctx.beginPath(); ctx.arc(jp[0], jp[1], ringRadius(ring, u, s), 0, 2 * Math.PI);
         ctx.stroke();
+      } else if (comp.kind === "motor") {
+        var g = motorGlyph(jpos[comp.joint], ringRadius(ring, u, s), states[c]);
+        ctx.strokeStyle = col; ctx.lineWidth = 3 * u;
+        poly(g[0]); ctx.stroke();
+        if (g[1].length) { ctx.fillStyle = col; poly(g[1]); ctx.closePath(); ctx.fill(); }
       }
     }
     ctx.fillStyle = ST.joint; ctx.strokeStyle = ST.bone_edge; ctx.lineWidth = u;
@@ -185,10 +240,18 @@ PLAYER_JS = r"""
       ctx.beginPath(); ctx.arc(jpos[i][0], jpos[i][1], Math.max(2 * u, 1.2 * s), 0, 2 * Math.PI);
       ctx.fill(); ctx.stroke();
     }
-    for (c = 0; c < S.components.length; c++) {
-      comp = S.components[c];
-      if (comp.kind !== "claw") continue;
-      var p = px(wp(pose, comp.bone, comp.at)), rad = Math.max(4 * u, 3 * s);
+    // gripping discs first, largest first, then released circles, so claws that
+    // share a place all stay visible (as in the GIF)
+    var claws = [];
+    for (c = 0; c < S.components.length; c++) if (S.components[c].kind === "claw") claws.push(c);
+    claws.sort(function (x, y) {
+      return ((states[x] !== 0) - (states[y] !== 0)) ||
+        ((S.components[y].ring || 0) - (S.components[x].ring || 0)) || x - y;
+    });
+    for (var n = 0; n < claws.length; n++) {
+      c = claws[n]; comp = S.components[c];
+      var p = px(wp(pose, comp.bone, comp.at)), rad = clawRadii(0, u, s)[0];
+      var radii = clawRadii(comp.ring || 0, u, s);
       var gripping = states[c] === 0, pinned = held.indexOf(c) >= 0;
       if (pinned) {
         ctx.strokeStyle = ST.claw_edge; ctx.lineWidth = 2 * u;
@@ -199,10 +262,10 @@ PLAYER_JS = r"""
       }
       if (gripping) {
         ctx.fillStyle = ST.claw_grip; ctx.strokeStyle = ST.claw_edge; ctx.lineWidth = 1.5 * u;
-        ctx.beginPath(); ctx.arc(p[0], p[1], rad, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
+        ctx.beginPath(); ctx.arc(p[0], p[1], radii[0], 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
       } else {
         ctx.strokeStyle = ST.claw_edge; ctx.lineWidth = 1.5 * u;
-        ctx.beginPath(); ctx.arc(p[0], p[1], rad * 0.6, 0, 2 * Math.PI); ctx.stroke();
+        ctx.beginPath(); ctx.arc(p[0], p[1], radii[1], 0, 2 * Math.PI); ctx.stroke();
       }
     }
     // the centre of mass, projected on the floor
@@ -212,8 +275,7 @@ PLAYER_JS = r"""
     ctx.lineTo(cx + 5 * u, floorY - 9 * u); ctx.closePath(); ctx.fill();
     ctx.fillStyle = ST.text; ctx.textAlign = "left"; ctx.textBaseline = "top";
     ctx.font = Math.round(13 * u) + "px ui-monospace, monospace";
-    ctx.fillText("t " + F.t[k].toFixed(2) + " s   " + (F.com[k][0] - S.start).toFixed(1) +
-                 " cm", 8 * u, 8 * u);
+    ctx.fillText("t " + F.t[k].toFixed(2) + " s   " + cm(F.com[k][0] - S.start), 8 * u, 8 * u);
   }
 
   function show(k) {
@@ -222,7 +284,7 @@ PLAYER_JS = r"""
     scrub.value = String(k);
     var d = F.com[k][0] - S.start;
     readout.textContent = "t = " + F.t[k].toFixed(3) + " s  frame " + k + " / " + (N - 1) +
-      "  distance " + d.toFixed(1) + " cm";
+      "  distance " + cm(d);
     var states = F.states[k];
     for (var i = 0; i < chips.length; i++) {
       var c = +chips[i].getAttribute("data-c"), st = states[c];

@@ -44,8 +44,10 @@ def nice_ticks(lo: float, hi: float, count: int = 5) -> list[float]:
     [lo, hi]."""
     if not (math.isfinite(lo) and math.isfinite(hi)):
         return [0.0]
-    if hi <= lo:
-        hi = lo + (abs(lo) or 1.0)
+    if hi - lo <= 1e-9 * max(1.0, abs(lo), abs(hi)):
+        # A flat line (or one that differs by rounding noise, down to 5e-324,
+        # whose fifth underflows to 0): give it a visible range.
+        hi = lo + max(abs(lo), 1.0)
     raw = (hi - lo) / max(1, count)
     mag = 10 ** math.floor(math.log10(raw))
     step = next(m * mag for m in (1, 2, 5, 10) if m * mag >= raw)

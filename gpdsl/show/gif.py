@@ -33,11 +33,11 @@ import io
 import math
 from typing import Any
 
-from gpdsl.show.scene import (STYLE, mark_label, spring_path, tick_step, view_scale,
-                              world_point)
+from gpdsl.show.scene import (STYLE, claw_radii, display_cm, motor_glyph, ring_radius, ruler,
+                              spring_path, view_scale, world_point)
 
-__all__ = ["frame_count", "render_frames", "write_gif", "gif_bytes", "MAX_FPS", "MIN_SIZE",
-           "MAX_SIZE"]
+__all__ = ["frame_count", "render_frames", "ruler_labels", "write_gif", "gif_bytes", "MAX_FPS",
+           "MIN_SIZE", "MAX_SIZE"]
 
 MAX_FPS = 50.0
 MIN_SIZE = (32, 18)
@@ -56,32 +56,41 @@ def _rgb(color: str) -> tuple[int, int, int]:
 
 
 def _palette() -> tuple[Any, int]:
-    """A "P" image whose palette is the style's colours (the background first) plus
+    """A "P" image whose palette is the style's colours (the background first) and
     their pairwise blends at 1/3 and 2/3, what anti-aliased edges between any two
-    of them look like; and the index of the marker shade (see :data:`_MARK`)."""
+    of them look like, then white and black; and the index of the marker shade
+    (see the module docstring). Every blend fits: :func:`_palette_colors` checks."""
     from PIL import Image
 
-    base: list[tuple[int, int, int]] = [_rgb(STYLE["background"])]
-    for v in STYLE.values():
-        for c in (v if isinstance(v, list) else [v]):
-            rgb = _rgb(c)
-            if rgb not in base:
-                base.append(rgb)
-    base.extend(x for x in ((255, 255, 255), (0, 0, 0)) if x not in base)
-    colors = list(base)
-    for i, a in enumerate(base):
-        for b in base[i + 1:]:
-            for f in (1 / 3, 2 / 3):
-                colors.append((round(a[0] + (b[0] - a[0]) * f), round(a[1] + (b[1] - a[1]) * f),
-                               round(a[2] + (b[2] - a[2]) * f)))
-    colors = colors[:255]
-    bg = base[0]
+    colors = _palette_colors()
+    bg = colors[0]
     colors.append((bg[0] - 1, bg[1] - 1, bg[2] - 1))  # the marker shade
     flat = [v for c in colors for v in c]
     flat.extend([0] * (768 - len(flat)))
     pal = Image.new("P", (1, 1))
     pal.putpalette(flat)
     return pal, len(colors) - 1
+
+
+def _palette_colors() -> list[tuple[int, int, int]]:
+    base: list[tuple[int, int, int]] = [_rgb(STYLE["background"])]
+    for v in STYLE.values():
+        for c in (v if isinstance(v, list) else [v]):
+            rgb = _rgb(c)
+            if rgb not in base:
+                base.append(rgb)
+    colors = list(base)
+    for i, a in enumerate(base):
+        for b in base[i + 1:]:
+            for f in (1 / 3, 2 / 3):
+                colors.append((round(a[0] + (b[0] - a[0]) * f), round(a[1] + (b[1] - a[1]) * f),
+                               round(a[2] + (b[2] - a[2]) * f)))
+    colors.extend(x for x in ((255, 255, 255), (0, 0, 0)) if x not in base)
+    # One entry stays free for the marker shade: a colour added to STYLE must
+    # not silently cost some pair its blends.
+    if len(colors) > 255:
+        raise AssertionError(f"the GIF palette needs {len(colors)} + 1 entries (256 at most)")
+    return colors
 
 
 def _font(size: int) -> Any:
@@ -114,6 +123,13 @@ class _Painter:
         self.pal, self.mark = _palette()
         self.c: dict[str, Any] = {k: (_rgb(v) if isinstance(v, str) else [_rgb(x) for x in v])
                   for k, v in STYLE.items()}
+        #: The distance labels of the last frame drawn, with their boxes in output
+        #: pixels (see :func:`ruler_labels`).
+        self.labels: list[tuple[str, tuple[float, ...]]] = []
+
+    def _measure(self, text: str) -> tuple[float, float, float, float]:
+        l, t, r, b = self.small.getbbox(text, anchor="mt")
+        return float(l), float(t), float(r), float(b)
 
     def _px(self, p: tuple[float, float], cam: float) -> tuple[float, float]:
         return ((p[0] - cam) * self.scale + self.w / 2, self.floor_y - p[1] * self.scale)
@@ -139,20 +155,15 @@ class _Painter:
         d.rectangle((0, fy, w, h), fill=c["floor"])
         d.line(((0, fy), (w, fy)), fill=c["floor_line"], width=round(2 * u))
         # distance marks from the centre of mass at t = 0, as in the player
-        step = tick_step(s, 90 * u)
-        minor = step / 5
         start = sc["start"]
-        left, right = cam - w / 2 / s, cam + w / 2 / s
-        for m in range(math.floor((left - start) / minor), math.ceil((right - start) / minor) + 1):
-            major = m % 5 == 0
-            if not major and minor * s < 6 * u:
-                continue
-            x = (start + m * minor - cam) * s + w / 2
-            d.line(((x, fy), (x, fy + (9 if major else 4) * u)), fill=c["marks"],
-                   width=max(1, round((1.5 if major else 1) * u)))
-            if major:
-                label = mark_label(m * minor, step)
-                d.text((x, fy + 11 * u), label, fill=c["marks"], font=self.small, anchor="mt")
+        self.labels = []
+        for mk in ruler(start, cam, w, fy, s, u, self._measure):
+            d.line(((mk.x, fy), (mk.x, fy + (9 if mk.major else 4) * u)), fill=c["marks"],
+                   width=max(1, round((1.5 if mk.major else 1) * u)))
+            if mk.label is not None and mk.box is not None:
+                d.text((mk.x, fy + 11 * u), mk.label, fill=c["marks"], font=self.small,
+                       anchor="mt")
+                self.labels.append((mk.label, tuple(v / _SS for v in mk.box)))
         sx = (start - cam) * s + w / 2
         y = 0.0
         while y < fy:  # the start line, dashed
@@ -167,35 +178,44 @@ class _Painter:
         joints = [self._px(world_point(pose, j["bone"], j["at"]), cam) for j in sc["joints"]]
         comps = sc["components"]
         for i, comp in enumerate(comps):
-            col = c["states"][states[i]] if 0 <= states[i] < 3 else c["states"][1]
+            st = states[i] if 0 <= states[i] < 3 else 1
             if comp["kind"] == "spring":
                 a = self._px(world_point(pose, comp["a"][0], comp["a"][1]), cam)
                 b = self._px(world_point(pose, comp["b"][0], comp["b"][1]), cam)
-                d.line(spring_path(a, b, max(6 * u, 3 * s)), fill=col,
+                d.line(spring_path(a, b, max(6 * u, 3 * s)), fill=c["states"][st],
                        width=max(1, round(2.5 * u)), joint="curve")
-            elif comp["kind"] in ("angular", "motor"):
-                self._disc(joints[comp["joint"]], max(6 * u, 4.5 * s), outline=col,
-                           width=3 * u)
+            elif comp["kind"] == "angular":
+                self._disc(joints[comp["joint"]], ring_radius(comp.get("ring", 0), u, s),
+                           outline=c["states"][st], width=3 * u)
+            elif comp["kind"] == "motor":
+                arc, head = motor_glyph(joints[comp["joint"]],
+                                        ring_radius(comp.get("ring", 0), u, s), st)
+                d.line(arc, fill=c["motor"][st], width=max(1, round(3 * u)), joint="curve")
+                if head:
+                    d.polygon(head, fill=c["motor"][st])
         for p in joints:
             self._disc(p, max(2 * u, 1.2 * s), fill=c["joint"], outline=c["bone_edge"], width=u)
-        for i, comp in enumerate(comps):
-            if comp["kind"] != "claw":
-                continue
+        claws = [(i, comp) for i, comp in enumerate(comps) if comp["kind"] == "claw"]
+        # Gripping discs first, largest first, then released circles: claws that
+        # share a place (the walker's left and right feet) all stay visible.
+        claws.sort(key=lambda ic: (states[ic[0]] != 0, -ic[1].get("ring", 0)))
+        for i, comp in claws:
             p = self._px(world_point(pose, comp["bone"], comp["at"]), cam)
-            rad = max(4 * u, 3 * s)
+            grip_r, release_r = claw_radii(comp.get("ring", 0), u, s)
+            rad = claw_radii(0, u, s)[0]
             if i in held:
                 for t in (-1, 0, 1):
                     d.line(((p[0] + t * rad * 0.7, p[1]), (p[0] + t * rad * 1.4, p[1] + rad * 1.8)),
                            fill=c["claw_edge"], width=round(2 * u))
             if states[i] == 0:
-                self._disc(p, rad, fill=c["claw_grip"], outline=c["claw_edge"], width=1.5 * u)
+                self._disc(p, grip_r, fill=c["claw_grip"], outline=c["claw_edge"], width=1.5 * u)
             else:
-                self._disc(p, rad * 0.6, outline=c["claw_edge"], width=1.5 * u)
+                self._disc(p, release_r, outline=c["claw_edge"], width=1.5 * u)
         cx = (fr["com"][k][0] - cam) * s + w / 2
         d.polygon(((cx, fy - 1), (cx - 5 * u, fy - 9 * u), (cx + 5 * u, fy - 9 * u)),
                   fill=c["com"])
         dist = fr["com"][k][0] - start
-        d.text((8 * u, 8 * u), f"t {fr['t'][k]:.2f} s   {dist:.1f} cm", fill=c["text"],
+        d.text((8 * u, 8 * u), f"t {fr['t'][k]:.2f} s   {display_cm(dist)}", fill=c["text"],
                font=self.hud)
         d.rectangle((0, h - 3 * u, w * progress, h), fill=c["bone"])
         small = self.im.reduce(_SS) if _SS > 1 else self.im.copy()
@@ -223,6 +243,15 @@ def render_frames(scene: dict[str, Any], fps: float, size: tuple[int, int]) -> l
         idx = min(n_traj - 1, round(k / fps / dt))
         out.append(painter.frame(idx, k / (n - 1) if n > 1 else 1.0, k % 2 == 1))
     return out
+
+
+def ruler_labels(scene: dict[str, Any], size: tuple[int, int], k: int = 0
+                 ) -> list[tuple[str, tuple[float, ...]]]:
+    """The distance labels trajectory frame ``k`` of a ``size`` GIF shows, each with
+    the box (x0, y0, x1, y1, output pixels) it was drawn in."""
+    painter = _Painter(scene, *size)
+    painter.frame(k, 0.0, False)
+    return painter.labels
 
 
 def _durations(n: int, fps: float) -> list[int]:

@@ -20,15 +20,16 @@ from __future__ import annotations
 import html
 import json
 import re
+from collections.abc import Sequence
 from typing import Any
 
 from gpdsl.show.assets import PAGE_CSS, PLAYER_CSS, PLAYER_JS
-from gpdsl.show.scene import STATE_COLORS
+from gpdsl.show.scene import MOTOR_COLORS, STATE_COLORS, display_cm
 from gpdsl.syntax import ast as A
 from gpdsl.syntax.printer import INDENT, format
 
-__all__ = ["player_page", "player_section", "player_script", "source_html", "json_for_html",
-           "SPEEDS"]
+__all__ = ["player_page", "player_section", "player_script", "source_html", "source_lines",
+           "json_for_html", "SPEEDS"]
 
 #: Playback speeds offered (the issue asks for 0.25x to 4x).
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0)
@@ -51,14 +52,17 @@ def _esc(text: str) -> str:
     return html.escape(text, quote=True)
 
 
-def source_html(decl: A.Controller | A.Sequence) -> str:
+def source_html(decl: A.Controller | A.Sequence,
+                components: Sequence[str] | None = None) -> str:
     """The canonical source of ``decl``, HTML-escaped, with hooks for the script.
 
     In a sequence every op-code is a ``<span class="gp-op" data-op=i>`` (``i``
     indexes ``decl.codes``, as a frame's ``op`` does), so the one playing can be
     highlighted; in a tree controller every assignment's target is a
-    ``<span class="gp-comp" data-c=i>`` (``i`` indexes the creature's active
-    components) coloured by the state it sets. The printer lays out the words;
+    ``<span class="gp-comp" data-c=i>`` coloured by the state it sets, where
+    ``i`` indexes ``components``, the scene's component names (a controller may
+    assign them in any order); without them, the assignments' own order. The
+    printer lays out the words;
     if its output ever does not split into exactly one word per op-code, the
     source is shown without hooks rather than with wrong ones.
     """
@@ -80,8 +84,8 @@ def source_html(decl: A.Controller | A.Sequence) -> str:
                 words.append(f'<span class="gp-op" data-op="{k}">{_esc(w)}</span>')
                 k += 1
             marked[i] = indent + " ".join(words)
-        return "\n".join(marked if k == len(decl.codes) else out)
-    targets = [a.target for a in decl.assigns]
+        return _lines(lines, marked if k == len(decl.codes) else out)
+    targets = list(components) if components is not None else [a.target for a in decl.assigns]
     for i in range(head + 1, len(lines) - 1):
         ln = lines[i]
         if not ln.startswith(INDENT) or ln.startswith(INDENT + " "):
@@ -91,31 +95,62 @@ def source_html(decl: A.Controller | A.Sequence) -> str:
             c = targets.index(name)
             out[i] = (f'{INDENT}<span class="gp-comp" data-c="{c}">{_esc(name)}</span>'
                       + _esc(ln[len(INDENT) + len(name):]))
-    return "\n".join(out)
+    return _lines(lines, out)
 
 
-def _swatch(color: str, text: str, round_: bool = False) -> str:
-    shape = ";border-radius:50%" if round_ else ""
-    return (f'<span><i class="gp-swatch" style="background:{color}{shape}"></i>'
-            f"{_esc(text)}</span>")
+def _lines(raw: list[str], marked: list[str]) -> str:
+    """Each source line as a ``<span class="gp-line">`` whose ``--gp-in`` is its
+    indentation, for the stylesheet's hanging indent: a line too long for the
+    pane wraps to the right of where it starts, not back at column 0. The
+    newline stays inside the span, so the text (and a copy of it) is unchanged."""
+    out = []
+    for i, (ln, html_ln) in enumerate(zip(raw, marked)):
+        nl = "\n" if i < len(raw) - 1 else ""
+        indent = len(ln) - len(ln.lstrip(" "))
+        out.append(f'<span class="gp-line" style="--gp-in:{indent}">{html_ln}{nl}</span>')
+    return "".join(out)
+
+
+def source_lines(text: str) -> str:
+    """Plain source text, HTML-escaped, laid out line by line as :func:`source_html`
+    lays it out (without the script's hooks)."""
+    lines = text.rstrip("\n").split("\n")
+    return _lines(lines, [_esc(ln) for ln in lines])
+
+
+def _swatch(color: str, text: str, shape: str = "square") -> str:
+    """A legend entry: a filled square (a spring's zig-zag), a disc (a claw), a ring
+    (an angular spring) or a rotor, a ring open at the top (a motor), as the
+    canvas draws them."""
+    style = {"square": f"background:{color}", "disc": f"background:{color};border-radius:50%",
+             "ring": f"border-color:{color}",
+             "rotor": f"border-color:{color};border-top-color:transparent"}[shape]
+    cls = "gp-swatch" if shape in ("square", "disc") else f"gp-swatch gp-{shape}"
+    return f'<span><i class="{cls}" style="{style}"></i>{_esc(text)}</span>'
 
 
 def _legend(scene: dict[str, Any]) -> str:
-    """What the colours mean, for the kinds of component this creature has."""
+    """What the colours and shapes mean, for the kinds of component this creature
+    has (``data-kind`` names the group, for tests and styles)."""
     kinds = {c["kind"] for c in scene["components"]}
     parts = []
-    three = [w for k, w in (("spring", "springs"), ("angular", "angular springs"))
-             if k in kinds]
-    if three:
-        parts.append(f"<span>{' and '.join(three)}:</span>")
-        parts.extend(_swatch(STATE_COLORS[i], s)
-                     for i, s in enumerate(("contracted", "relaxed", "stretched")))
+    springs = ("contracted", "relaxed", "stretched")
+    if "spring" in kinds:
+        parts.append('<span data-kind="spring">springs:</span>')
+        parts.extend(_swatch(STATE_COLORS[i], s) for i, s in enumerate(springs))
+    if "angular" in kinds:
+        parts.append('<span data-kind="angular">angular springs (rings):</span>')
+        parts.extend(_swatch(STATE_COLORS[i], s, "ring") for i, s in enumerate(springs))
     if "motor" in kinds:
-        parts.append("<span>motors:</span>")
-        parts.extend(_swatch(STATE_COLORS[i], s) for i, s in enumerate(A.STATES["motor"]))
+        parts.append('<span data-kind="motor">motors (arrow: the way they turn):</span>')
+        parts.extend(_swatch(MOTOR_COLORS[i], s, "rotor") for i, s in
+                     enumerate(("reverse \u21ba", "off", "forward \u21bb")))
     if "claw" in kinds:
-        parts.append(_swatch(scene["style"]["claw_grip"], "claw gripping", True))
+        parts.append(_swatch(scene["style"]["claw_grip"], "claw gripping", "disc"))
         parts.append("<span>(with hooks: held to the floor)</span>")
+    if any(c.get("ring") for c in scene["components"]):
+        parts.append("<span>(parts at one place, like a left and a right hip: nested rings)"
+                     "</span>")
     parts.append(_swatch(scene["style"]["com"], "centre of mass"))
     return '<div class="gp-legend">' + "".join(parts) + "</div>"
 
@@ -133,12 +168,13 @@ def player_section(scene: dict[str, Any], decl: A.Controller | A.Sequence,
     """The player as an HTML fragment: canvas, controls, source, states, and the
     scene as inline JSON. Pair it with :func:`player_script` (once per page)."""
     frames = len(scene["frames"]["t"])
+    names = [c["name"] for c in scene["components"]]
     speeds = "".join(f'<option value="{s:g}"{" selected" if s == 1.0 else ""}>{s:g}x</option>'
                      for s in SPEEDS)
     creature_src = ""
     if creature is not None:
         creature_src = (f"<details><summary>creature {_esc(creature.name)}</summary>"
-                        f"<pre>{_esc(format(creature))}</pre></details>")
+                        f'<pre class="gp-src">{source_lines(format(creature))}</pre></details>')
     return f"""<section class="gp-player" id="gpdsl-player">
 <div class="gp-stage">
 <canvas id="gp-canvas" width="960" height="540" aria-label="animation"></canvas>
@@ -152,7 +188,7 @@ def player_section(scene: dict[str, Any], decl: A.Controller | A.Sequence,
 {_legend(scene)}
 </div>
 <div class="gp-side">
-<pre id="gp-code">{source_html(decl)}</pre>
+<pre id="gp-code" class="gp-src">{source_html(decl, names)}</pre>
 {_states_table(scene)}
 {creature_src}
 </div>
@@ -167,9 +203,9 @@ def player_script() -> str:
 def _summary(scene: dict[str, Any]) -> str:
     bits = [f"{scene['genome']} controller", f"{scene['seconds']:.2f} s played"]
     if scene.get("fitness") is not None:
-        bits.append(f"fitness {scene['fitness']:.6g}")
+        bits.append(f"fitness {display_cm(scene['fitness'])}")
     if scene.get("distance") is not None:
-        bits.append(f"distance {scene['distance']:.1f} cm")
+        bits.append(f"distance {display_cm(scene['distance'])}")
     if scene.get("exploded"):
         bits.append("the physics exploded: the animation stops at the last sane moment")
     return " · ".join(bits)

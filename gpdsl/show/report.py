@@ -1,10 +1,12 @@
 """`gpdsl report RUNDIR`: a run as one self-contained page.
 
-What a person asks of a finished (or running) run, in order: did it improve
+What a person asks of a finished (or running) run, in the order the page
+answers: what does the best program do (the player of :mod:`gpdsl.show.player`,
+embedded, first, so it is on screen when the page opens), did the run improve
 (fitness over generations: best, mean with its spread, worst), did the programs
-bloat (size of the best and mean program), what is the best program, what
-changed since the previous best (the structural diff of :mod:`gpdsl.show.diff`),
-and what does it do (the player of :mod:`gpdsl.show.player`, embedded).
+bloat (size of the best and mean program), what changed since the previous best
+(the structural diff of :mod:`gpdsl.show.diff`), and the best program's full
+text last (a long program folded away: it can be a thousand pixels tall).
 
 The run directory is read only through :mod:`gpdsl.show.runspec` (strict JSON
 and :func:`gpdsl.parse`); the page is built from escaped text only, so nothing
@@ -25,16 +27,19 @@ from typing import Any
 
 from gpdsl.errors import DslError
 from gpdsl.show.chart import Series, line_chart
-from gpdsl.show.player import page, player_script, player_section
-from gpdsl.show.scene import STYLE, scene as make_scene
+from gpdsl.show.player import page, player_script, player_section, source_lines
+from gpdsl.show.scene import STYLE, display_cm, scene as make_scene
 from gpdsl.syntax import ast as A
 from gpdsl.syntax.printer import format
 from gpdsl.world.guard import REASONS
 
-__all__ = ["build_report", "diff_html", "REPORT_CSS"]
+__all__ = ["build_report", "diff_html", "generations_text", "plural", "REPORT_CSS",
+           "LONG_PROGRAM"]
 
 #: Fitness values at or below this are explosion penalties (PENALTY is -1e6).
 EXPLODED_BELOW = -5.0e5
+#: A best program of more lines than this starts folded.
+LONG_PROGRAM = 30
 
 REPORT_CSS = r"""
 .gp-charts { display: flex; gap: 18px; flex-wrap: wrap; }
@@ -43,6 +48,7 @@ REPORT_CSS = r"""
 .gp-diff ins { background: #d1f5d3; color: #165c26; text-decoration: none; }
 .gp-diff .gp-mv { background: #dbe9ff; color: #0b3d91; }
 .gp-diff .gp-side-old, .gp-diff .gp-side-new { white-space: pre-wrap; overflow-wrap: anywhere; }
+.gp-program > summary { cursor: pointer; font: 13px ui-monospace, "DejaVu Sans Mono", monospace; }
 table.gp-table { border-collapse: collapse; font-size: 13px; }
 table.gp-table td, table.gp-table th { padding: 2px 10px 2px 0; text-align: right; }
 table.gp-table th:first-child, table.gp-table td:first-child { text-align: left; }
@@ -51,6 +57,29 @@ table.gp-table th:first-child, table.gp-table td:first-child { text-align: left;
 
 def _esc(text: str) -> str:
     return html.escape(text, quote=True)
+
+
+def plural(n: int, one: str, many: str | None = None) -> str:
+    """``1 generation``, ``2 generations``."""
+    return f"{n} {one if n == 1 else (many or one + 's')}"
+
+
+def generations_text(gens: list[dict[str, Any]]) -> str:
+    """``30 generations (0–29)``, ``1 generation (0)``: how many, and which."""
+    first, last = gens[0]["generation"], gens[-1]["generation"]
+    which = f"{first}" if len(gens) == 1 else f"{first}\u2013{last}"
+    return f"{plural(len(gens), 'generation')} ({which})"
+
+
+def _program(decl: A.Controller | A.Sequence) -> str:
+    """The best program's text in a ``<details>``: open when short, folded with its
+    line count when long, so it never pushes what comes after it out of sight."""
+    text = format(decl)
+    n = text.rstrip("\n").count("\n") + 1
+    shown = " open" if n <= LONG_PROGRAM else ""
+    return (f'<details class="gp-program" id="gp-program"{shown}><summary>'
+            f"{_esc(decl.name)}: {plural(n, 'line')}</summary>"
+            f'<pre class="gp-src">{source_lines(text)}</pre></details>')
 
 
 # --- the diff as HTML -----------------------------------------------------------------
@@ -68,7 +97,7 @@ def diff_html(old: A.Controller | A.Sequence, new: A.Controller | A.Sequence) ->
     """The structural diff of two controllers as HTML: per changed component, the
     old and the new text with only the changed nodes marked (``<del>``,
     ``<ins>``, moves in blue), then the edit script as plain text."""
-    from gpdsl.show.diff import diff_controllers, paint, render, sequence_marks, tree_marks
+    from gpdsl.show.diff import diff_controllers, paint, render_script, sequence_marks, tree_marks
 
     d = diff_controllers(old, new)
     if d.identical:
@@ -88,7 +117,7 @@ def diff_html(old: A.Controller | A.Sequence, new: A.Controller | A.Sequence) ->
         rows.append(f"<h3>{_esc(c.name)} <small>({_esc(counts)}; distance {c.distance})"
                     f"</small></h3>\n<pre><span class=\"gp-side-old\">- {o}</span>\n"
                     f"<span class=\"gp-side-new\">+ {n}</span></pre>")
-    rows.append(f"<details><summary>edit script</summary><pre>{_esc(render(d, color=False))}"
+    rows.append(f"<details><summary>edit script</summary><pre>{_esc(render_script(d))}"
                 f"</pre></details>")
     return '<div class="gp-diff">' + "\n".join(rows) + "</div>"
 
@@ -155,7 +184,8 @@ def _charts(gens: list[dict[str, Any]], population: int | None) -> str:
                 reasons[str(k)] = reasons.get(str(k), 0) + int(v)
         rejected = sum(int(g.get("rejected") or 0) for g in gens)
         why = "; ".join(f"{v}: {REASONS.get(k, k)}" for k, v in sorted(reasons.items()))
-        text = f"{exploded} evaluation(s) were physically invalid and scored the penalty"
+        were = "was" if exploded == 1 else "were"
+        text = f"{plural(exploded, 'evaluation')} {were} physically invalid and scored the penalty"
         if why:
             text += f" ({why})"
         if rejected:
@@ -201,15 +231,34 @@ def _previous(rundir: str, gens: list[dict[str, Any]],
         return f"<p>The previous best cannot be read: {_esc(err.message)}</p>"
     prev_s, cur_s = _simplified(prev), _simplified(cur)
     intro = (f"<p>{_esc(str(prev_row['best_name']))} (generation {prev_row['generation']}, "
-             f"fitness {prev_row['best']:.6g}) &rarr; {_esc(str(cur_row['best_name']))} "
-             f"(generation {cur_row['generation']}, fitness {cur_row['best']:.6g}), both "
-             f"simplified:</p>")
+             f"fitness {display_cm(prev_row['best'])}) &rarr; "
+             f"{_esc(str(cur_row['best_name']))} (generation {cur_row['generation']}, "
+             f"fitness {display_cm(cur_row['best'])}), both simplified:</p>")
     return intro + diff_html(prev_s, cur_s)
 
 
-def build_report(rundir: str, seconds: float | None = None) -> str:
+def _before(rundir: str, generation: int, decl: A.Controller | A.Sequence) -> str:
+    """An individual of generation GEN against the best of generation GEN-1."""
+    from gpdsl.show.runspec import RunSpec, resolve_spec
+
+    if generation == 0:
+        return "<p>Generation 0 is where the run began: there is nothing before it.</p>"
+    try:
+        _, _, prev, fitness = resolve_spec(RunSpec(rundir, generation - 1))
+    except DslError as err:
+        return f"<p>Generation {generation - 1} cannot be read: {_esc(err.message)}</p>"
+    intro = (f"<p>{_esc(prev.name)} (the best of generation {generation - 1}, fitness "
+             f"{display_cm(fitness)}) &rarr; {_esc(decl.name)}, both simplified:</p>")
+    return intro + diff_html(_simplified(prev), _simplified(decl))
+
+
+def build_report(rundir: str, seconds: float | None = None, *,
+                 individual: Any = None) -> str:
     """The report page of the run in ``rundir`` (a DslError if it is no run or no
-    generation has finished yet)."""
+    generation has finished yet). ``individual`` (a
+    :class:`~gpdsl.evolution.spec.RunSpec` with a generation) features that
+    individual, compared with the best of the generation before, instead of the
+    run's best."""
     from gpdsl.evolution.rundir import read_run
     from gpdsl.show.runspec import (RunSpec, ShowError, read_generations, resolve_spec,
                                     run_seconds)
@@ -220,34 +269,62 @@ def build_report(rundir: str, seconds: float | None = None) -> str:
     gens = read_generations(rundir)
     if not gens:
         raise ShowError("no generation has finished yet: nothing to report", rundir)
-    module, creature, best, fitness = resolve_spec(RunSpec(rundir))
+    featured = individual if individual is not None else RunSpec(rundir)
+    module, creature, best, fitness = resolve_spec(featured)
     secs = seconds if seconds is not None else run_seconds(rundir)
     result = evaluate(creature, best, secs, trajectory=True)
     assert result.trajectory is not None
     sc = make_scene(result.trajectory, creature, fitness=result.fitness,
                     distance=result.distance, exploded=result.exploded)
-    last = gens[-1]
     title = f"gpdsl run: {run['creature']} ({run['genome']})"
     opts = run.get("options", {})
     population = opts.get("population") if isinstance(opts.get("population"), int) else None
     opt_rows = "".join(f"<tr><td>{_esc(str(k))}</td><td>{_esc(str(v))}</td></tr>"
                        for k, v in opts.items())
     replay = ("" if math.isclose(result.fitness, fitness, rel_tol=1e-9, abs_tol=1e-9)
-              else f" (replayed here: {result.fitness:.6g})")
+              else f" (replayed here: {display_cm(result.fitness)})")
+    what = "best" if individual is None else f"{best.name} ({featured})"
+    if individual is None:
+        changes = ("What changed since the previous best", _previous(rundir, gens, best))
+    else:
+        assert featured.generation is not None
+        changes = (f"What changed since generation {featured.generation - 1}",
+                   _before(rundir, featured.generation, best))
     body = f"""<h1>{_esc(title)}</h1>
-<p class="gp-meta">source {_esc(str(run['source']))} · {len(gens)} generation(s), the last
- {last['generation']} · best fitness {fitness:.6g}{_esc(replay)} · run directory
- {_esc(rundir)}</p>
+<p class="gp-meta">source {_esc(str(run['source']))} · {_esc(generations_text(gens))} ·
+ {_esc(what)}: fitness {display_cm(fitness)}{_esc(replay)} · run directory {_esc(rundir)}</p>
+<h2>The {'best ' if individual is None else ''}program, played</h2>
+{player_section(sc, best, creature)}
 <h2>Fitness</h2>
 {_charts(gens, population)}
 {_table(gens)}
 <details><summary>options</summary><table class="gp-table"><tbody>{opt_rows}</tbody>
 </table></details>
-<h2>The best program</h2>
-<pre>{_esc(format(best))}</pre>
-<h2>What changed since the previous best</h2>
-{_previous(rundir, gens, best)}
-<h2>The best program, played</h2>
-{player_section(sc, best, creature)}
+<h2>{_esc(changes[0])}</h2>
+{changes[1]}
+<h2>The {'best ' if individual is None else ''}program</h2>
+{_program(best)}
+{player_script()}"""
+    return page(title, body, REPORT_CSS)
+
+
+def program_report(target: Any, seconds: float | None = None) -> str:
+    """The page of a controller that no run made (a ``FILE`` or ``FILE:NAME``
+    SPEC): the player and the program, without a run's charts."""
+    from gpdsl.world.simulate import evaluate
+
+    creature, decl = target.creature, target.controller
+    result = evaluate(creature, decl, seconds, trajectory=True)
+    assert result.trajectory is not None
+    sc = make_scene(result.trajectory, creature, fitness=result.fitness,
+                    distance=result.distance, exploded=result.exploded)
+    title = f"gpdsl: {decl.name} for {creature.name}"
+    body = f"""<h1>{_esc(title)}</h1>
+<p class="gp-meta">{_esc(target.spec)} · fitness {display_cm(result.fitness)} in
+ {result.seconds:g} s · not from a run, so there are no generations to chart</p>
+<h2>The program, played</h2>
+{player_section(sc, decl, creature)}
+<h2>The program</h2>
+{_program(decl)}
 {player_script()}"""
     return page(title, body, REPORT_CSS)

@@ -6,7 +6,8 @@ on everything but the pixels. Everything they share is decided here, once, in
 Python: the colours (:data:`STYLE`), the camera track (a moving average of the
 centre of mass, so the view follows the creature without shaking with every
 step), the extent of the view (so the creature fits in every frame), the spring
-zig-zag and the spacing of the distance marks. The scene is plain JSON data;
+zig-zag, the motors' rotor glyph, the nested rings of components drawn at one
+place, the distance marks (and which labels fit), and how distances read. The scene is plain JSON data;
 the player receives it inline, the GIF writer reads the same dict.
 
 Format ``gpdsl-scene/1`` (built by :func:`scene` from a ``gpdsl-trajectory/1``)::
@@ -16,7 +17,8 @@ Format ``gpdsl-scene/1`` (built by :func:`scene` from a ``gpdsl-trajectory/1``):
      "seconds": time of the last frame, (frames - 1) * frame_dt,
      "bones": [{"name", "a": [x, y], "b": [x, y], "r"}],       # body-local, cm
      "joints": [{"name", "bone": i, "at": [x, y]}],           # anchor, bone-local
-     "components": [{"name", "kind", "states", ...geometry}], # as in the trajectory
+     "components": [{"name", "kind", "states", "ring", ...geometry}],
+                          # as in the trajectory, plus "ring" (see glyph_rings)
      "view": {"top", "half", "floor"},                        # see view_scale()
      "start": x of the centre of mass at t = 0,
      "frames": {"t": [...], "com": [[x, y]...], "cam": [x...],
@@ -31,18 +33,24 @@ screen size and it halves the page.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from typing import Any
+from collections.abc import Callable, Sequence
+from typing import Any, NamedTuple
 
+from gpdsl.console import cm
 from gpdsl.syntax import ast as A
 
-__all__ = ["STYLE", "STATE_COLORS", "scene", "view_scale", "tick_step", "spring_path",
-           "world_point", "mark_label", "FORMAT", "CAMERA_WINDOW"]
+__all__ = ["STYLE", "STATE_COLORS", "MOTOR_COLORS", "scene", "view_scale", "tick_step",
+           "spring_path", "world_point", "mark_label", "display_cm", "glyph_rings",
+           "ring_radius", "claw_radii", "motor_glyph", "ruler", "Mark", "FORMAT",
+           "CAMERA_WINDOW", "RING_STEP"]
 
 FORMAT = "gpdsl-scene/1"
 
 #: Colours of every renderer. State colours are indexed like ``ast.STATES``:
-#: 0 contract / grip / reverse, 1 relax / release / off, 2 stretch / forward.
+#: 0 contract / grip, 1 relax / release, 2 stretch. Motors have colours of their
+#: own (0 reverse, 1 off, 2 forward) so that a motor never looks like an angular
+#: spring at the same joint; "off" reuses the marks' grey, which keeps the GIF's
+#: palette of colours and their blends within 256 entries.
 STYLE: dict[str, Any] = {
     "background": "#f7f5f0",
     "floor": "#ddd5c4",
@@ -53,12 +61,14 @@ STYLE: dict[str, Any] = {
     "bone_edge": "#1f3047",
     "joint": "#f7f5f0",
     "states": ["#e4572e", "#98a2ad", "#2e86de"],
+    "motor": ["#d08c00", "#6b6257", "#7b2cbf"],
     "claw_grip": "#2a9d8f",
     "claw_edge": "#14514a",
     "com": "#c1121f",
     "text": "#2b2b2b",
 }
 STATE_COLORS: tuple[str, ...] = tuple(STYLE["states"])
+MOTOR_COLORS: tuple[str, ...] = tuple(STYLE["motor"])
 
 #: Seconds each side of a frame that the camera averages the centre of mass over.
 CAMERA_WINDOW = 0.5
@@ -66,6 +76,11 @@ CAMERA_WINDOW = 0.5
 FLOOR_FRACTION = 0.18
 #: Room left around the creature, as a fraction of its extent.
 MARGIN = 1.4
+#: Anchors closer than this (cm) in the first frame count as one place.
+SAME_PLACE = 1.0
+#: Pixels of the 640x360 design between concentric glyphs that share a place
+#: (the player's ``ringRadius`` and ``clawRadii`` have it written out).
+RING_STEP = 4.0
 
 
 def _r(x: float | None, nd: int) -> float:
@@ -116,6 +131,32 @@ def _joint_anchors(traj: dict[str, Any], creature: A.Creature | None) -> list[di
     return out
 
 
+def glyph_rings(components: Sequence[dict[str, Any]], joints: Sequence[dict[str, Any]],
+                pose: Sequence[float]) -> list[int]:
+    """Each component's ring: how many glyphs of its sort (joint rings, claws) come
+    before it at the same place in the pose ``pose``, 0 for the first or only one.
+
+    In 2D the walker's left and right legs hang from one point, so their angular
+    springs (and their claws) would be drawn on top of each other and the last
+    one's colour would hide the other's. Renderers draw ring ``k`` larger by
+    ``k * RING_STEP`` design pixels, as concentric rings that all stay visible.
+    """
+    placed: dict[str, list[tuple[float, float]]] = {"joint": [], "claw": []}
+    out = []
+    for comp in components:
+        if comp["kind"] in ("angular", "motor"):
+            j = joints[comp["joint"]]
+            group, p = "joint", world_point(pose, j["bone"], j["at"])
+        elif comp["kind"] == "claw":
+            group, p = "claw", world_point(pose, comp["bone"], comp["at"])
+        else:
+            out.append(0)
+            continue
+        out.append(sum(1 for q in placed[group] if math.dist(p, q) < SAME_PLACE))
+        placed[group].append(p)
+    return out
+
+
 def scene(traj: dict[str, Any], creature: A.Creature | None = None, *,
           fitness: float | None = None, distance: float | None = None,
           exploded: bool = False) -> dict[str, Any]:
@@ -149,6 +190,8 @@ def scene(traj: dict[str, Any], creature: A.Creature | None = None, *,
         ops.append(f.get("op"))
     frame_dt = float(traj["frame_dt"])
     cam = _camera([c[0] for c in com], frame_dt)
+    joints = _joint_anchors(traj, creature)
+    rings = glyph_rings(traj["components"], joints, poses[0] if poses else [0.0] * (3 * nb))
 
     # The view: tall enough for the highest point ever drawn, wide enough for the
     # farthest point from the camera.
@@ -172,8 +215,8 @@ def scene(traj: dict[str, Any], creature: A.Creature | None = None, *,
         "bones": [{"name": b["name"], "a": [_r(b["start"][0], 3), _r(b["start"][1], 3)],
                    "b": [_r(b["end"][0], 3), _r(b["end"][1], 3)], "r": float(b["radius"])}
                   for b in bones],
-        "joints": _joint_anchors(traj, creature),
-        "components": traj["components"],
+        "joints": joints,
+        "components": [dict(c, ring=k) for c, k in zip(traj["components"], rings)],
         "view": {"top": round(top * MARGIN, 2), "half": round(half * MARGIN, 2),
                  "floor": FLOOR_FRACTION},
         "start": com[0][0] if com else 0.0,
@@ -231,3 +274,89 @@ def spring_path(a: tuple[float, float], b: tuple[float, float], width: float,
     pts.append((a[0] + dx * (1 - lead), a[1] + dy * (1 - lead)))
     pts.append(b)
     return pts
+
+
+def display_cm(x: float) -> str:
+    """A distance as every page and the GIF show it: :func:`gpdsl.console.cm`
+    without thousands separators, with its unit. The player's ``cm`` is the same."""
+    return cm(x, grouping=False) + " cm"
+
+
+def ring_radius(ring: int, u: float, scale: float) -> float:
+    """Radius (pixels) of an angular spring's or motor's ring ``ring`` at a joint,
+    for ``u`` pixels per design pixel and ``scale`` pixels per cm."""
+    return max(6 * u, 4.5 * scale) + ring * RING_STEP * u
+
+
+def claw_radii(ring: int, u: float, scale: float) -> tuple[float, float]:
+    """Radii of claw ``ring``'s disc when gripping and its circle when released."""
+    base = max(4 * u, 3 * scale)
+    extra = ring * 0.75 * RING_STEP * u
+    return base + extra, 0.6 * base + extra
+
+
+#: The gap at the top of a motor's rotor, radians: it tells a motor from an
+#: angular spring's closed ring even in grey.
+MOTOR_GAP = math.radians(60)
+
+
+def motor_glyph(c: tuple[float, float], r: float, state: int, segments: int = 24
+                ) -> tuple[list[tuple[float, float]], list[tuple[float, float]]]:
+    """A motor's rotor in picture coordinates (y down) around the joint at ``c``:
+    an arc of radius ``r`` open at the top, and an arrowhead (a triangle) at its
+    leading end pointing the way the motor drives, clockwise on screen for
+    forward (how it turns its second bone), anticlockwise for reverse; no
+    arrowhead when it is off. The player's ``motorGlyph`` is the same."""
+    a0 = -math.pi / 2 + MOTOR_GAP / 2
+    a1 = a0 + 2 * math.pi - MOTOR_GAP
+    arc = [(c[0] + r * math.cos(a0 + (a1 - a0) * k / segments),
+            c[1] + r * math.sin(a0 + (a1 - a0) * k / segments)) for k in range(segments + 1)]
+    if state not in (0, 2):
+        return arc, []
+    end, sign = (a1, 1.0) if state == 2 else (a0, -1.0)
+    tip = end + sign * 0.55
+    head = [(c[0] + 1.45 * r * math.cos(end), c[1] + 1.45 * r * math.sin(end)),
+            (c[0] + r * math.cos(tip), c[1] + r * math.sin(tip)),
+            (c[0] + 0.55 * r * math.cos(end), c[1] + 0.55 * r * math.sin(end))]
+    return arc, head
+
+
+class Mark(NamedTuple):
+    """A distance mark on the floor: its x (pixels), whether it is a major one, and
+    the label drawn under it with its box (x0, y0, x1, y1), or None for none."""
+
+    x: float
+    major: bool
+    label: str | None
+    box: tuple[float, float, float, float] | None
+
+
+def ruler(start: float, cam: float, width: float, floor_y: float, scale: float, u: float,
+          measure: Callable[[str], tuple[float, float, float, float]]) -> list[Mark]:
+    """The distance marks of one picture ``width`` pixels wide, counted from
+    ``start`` (the centre of mass at t = 0) with the camera at ``cam``.
+
+    ``measure(text)`` is the box a label covers relative to the point it hangs
+    from (the middle of its top edge). A label that would not fit wholly inside
+    the picture, 2 design pixels from either edge, is left off and its tick kept:
+    half a number at the edge reads as a different number. The player's ruler
+    is the same.
+    """
+    step = tick_step(scale, 90 * u)
+    minor = step / 5
+    left, right = cam - width / 2 / scale, cam + width / 2 / scale
+    pad, top = 2 * u, floor_y + 11 * u
+    out = []
+    for m in range(math.floor((left - start) / minor), math.ceil((right - start) / minor) + 1):
+        major = m % 5 == 0
+        if not major and minor * scale < 6 * u:
+            continue
+        x = (start + m * minor - cam) * scale + width / 2
+        label, box = None, None
+        if major:
+            text = mark_label(m * minor, step)
+            l, t, r, b = measure(text)
+            if x + l >= pad and x + r <= width - pad:
+                label, box = text, (x + l, top + t, x + r, top + b)
+        out.append(Mark(x, major, label, box))
+    return out
