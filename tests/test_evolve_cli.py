@@ -35,9 +35,20 @@ def test_evolve_prints_progress_and_the_best(program: Path, tmp_path: Path,
     out = tmp_path / "run"
     assert _evolve(str(program), *BASE, "--out", str(out)) == 0
     captured = capsys.readouterr()
-    assert "best fitness" in captured.out and str(out / "best.gp") in captured.out
+    assert "best: " in captured.out and str(out / "best.gp") in captured.out
+    assert f"writing {out}" in captured.err
     assert "gen 1/1" in captured.err and "evals/s" in captured.err
     assert main(["check", str(out / "best.gp")]) == 0
+    # What to do next, as commands that work on this very run directory.
+    for command in (f"gpdsl play {out}", f"gpdsl report {out}",
+                    f"gpdsl diff {out}@0 {out}@1", f"gpdsl evolve --resume {out}"):
+        assert command in captured.out
+    for line in captured.out.splitlines():
+        if line.strip().startswith("gpdsl "):
+            args = line.split("#")[0].split()[1:]
+            if args[0] == "evolve":
+                continue  # extending the run is tested in test_evolve_resume.py
+            assert main(args) in (0, 1), line  # diff exits 1 when they differ
 
 
 def test_quiet_prints_nothing(program: Path, tmp_path: Path, capsys) -> None:
@@ -82,7 +93,7 @@ MISTAKES = [
     (["--seed-controller", "march"], 1, "is a sequence of commands, but --genome tree"),
     (["--genome", "sequence", "--seed-controller", "trot"], 1,
      "is a controller of expression trees, but --genome sequence"),
-    (["--population", "0"], 2, "--population: must be at least 1"),
+    (["--population", "1"], 2, "--population: must be at least 2 (selection needs two"),
     (["--population", "many"], 2, "not an integer"),
     (["--generations", "0"], 2, "--generations: must be at least 1"),
     (["--elitism", "6"], 2, "--elitism (6) must be smaller than --population (6)"),
@@ -95,7 +106,7 @@ MISTAKES = [
     (["--executor", "threads"], 2, "unknown executor 'threads'"),
     (["--executor", "dask://127.0.0.1:1"], 2, "--workers sizes the process pool"),
     (["--genome", "forest"], 2, "invalid choice"),
-    (["--seed-controller", "trot", "trot", "trot", "trot", "trot", "trot", "trot"], 2,
+    ([f"--seed-controller=trot" for _ in range(7)], 2,
      "7 seed controllers do not fit in a population of 6"),
 ]
 
@@ -166,7 +177,7 @@ def test_resume_mistakes(program: Path, tmp_path: Path, capsys) -> None:
     assert _evolve("--resume", str(out)) == 1
     assert "run.json: error: not a gpdsl-run/1" in capsys.readouterr().err
     assert _evolve() == 2
-    assert "FILE, --creature, --genome required" in capsys.readouterr().err
+    assert "FILE required (or --resume DIR)" in capsys.readouterr().err
 
 
 def test_resume_with_the_same_program_and_options_is_accepted(program: Path,

@@ -221,7 +221,7 @@ def test_same_seed_same_run_other_seed_other_run(tmp_path: Path) -> None:
 def _generations(draw: st.DrawFn) -> tuple[A.Creature, list[Individual], Options, int]:
     creature = draw(gs.creatures(max_bones=4))
     genome = draw(st.sampled_from(["tree", "sequence"]))
-    n = draw(st.integers(1, 8))
+    n = draw(st.integers(2, 8))
     strategy: st.SearchStrategy[A.Controller | A.Sequence] = (
         gs.controllers(creature, max_size=12) if genome == "tree"
         else gs.sequences(creature, max_length=12))
@@ -310,8 +310,8 @@ def test_tournament_winner_is_the_fittest_contestant_first_drawn(
     st.just(c), st.lists(gs.controllers(c, max_size=10) | gs.sequences(c), max_size=5),
     st.lists(st.floats(-1e6, 1e6) | st.just(-0.0), min_size=5, max_size=5),
     st.lists(st.sampled_from([None, "exploded", "floor", "joint", "energy"]), min_size=5,
-             max_size=5))))
-def test_population_files_round_trip(case: tuple) -> None:
+             max_size=5))), st.booleans())
+def test_population_files_round_trip(case: tuple, with_creature: bool) -> None:
     creature, genotypes, fitness, invalid = case
     with tempfile.TemporaryDirectory() as folder:
         root = Path(folder)
@@ -325,7 +325,10 @@ def test_population_files_round_trip(case: tuple) -> None:
             text = canonical(normalise(g, creature))
             blocks.append(R.population_block(text, R.individual_name(7, i), fitness[i],
                                              invalid[i]))
-        R.write_text(R.population_path(root, 7), "\n".join(blocks))
+        # Today's files end with the creature; older runs' lack it.
+        tail = ("\n" + R.CREATURE_COMMENT + "\n" + gpdsl.format(creature)) if with_creature \
+            else ""
+        R.write_text(R.population_path(root, 7), "\n".join(blocks) + tail)
         module, members = R.load_generation(root, 7)
     assert module.creature(creature.name) == creature
     assert len(members) == len(genotypes)

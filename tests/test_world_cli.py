@@ -61,9 +61,10 @@ def test_run_subprocess_prints_fitness() -> None:
                           cwd=ROOT, timeout=120)
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()
-    assert lines[0].startswith("fitness: ")
-    assert lines[1].startswith("distance: ") and lines[1].endswith("cm in 2 s")
-    assert lines[2] == "exploded: no"
+    assert lines[0] == "walker / march"
+    assert lines[1].startswith("fitness: ")
+    assert lines[2].startswith("distance: ") and lines[2].endswith("cm in 2 s")
+    assert lines[3] == "exploded: no"
 
 
 @pytest.fixture
@@ -74,21 +75,41 @@ def two(tmp_path: Path) -> Path:
 
 
 @pytest.mark.parametrize(("args", "where", "message"), [
-    (["--controller", "nope"], "1:1", "no controller 'nope' in this file; controllers here: "
-                                      "'hop', 'think'"),
-    (["--controller", "one"], "1:1", "'one' is a creature, not a controller"),
-    (["--controller", "hop", "--creature", "three"], "1:1",
-     "no creature 'three' in this file; creatures here: 'one', 'two'"),
-    (["--controller", "hop", "--creature", "think"], "19:1", "'think' is a controller, not "
-                                                              "a creature"),
+    # A name the user typed that resolves to nothing is reported at what they typed,
+    # with the names that exist, not at some declaration of the file.
+    (["--controller", "nope"], "--controller nope", "no controller 'nope' in {two} "
+                                                    "(controllers there: 'hop', 'think')"),
+    (["--controller", "thnik"], "--controller thnik", "no controller 'thnik' in {two}; "
+                                                      "did you mean 'think'?"),
+    (["--controller", "one"], "--controller one", "'one' is a creature, not a controller"),
+    (["--controller", "hop", "--creature", "three"], "--creature three",
+     "no creature 'three' in {two} (creatures there: 'one', 'two')"),
+    (["--controller", "hop", "--creature", "think"], "--creature think",
+     "no creature 'think' in {two}"),
+])
+def test_unknown_names_are_reported_where_they_were_typed(
+        two: Path, args: list[str], where: str, message: str) -> None:
+    proc = subprocess.run(["gpdsl", "run", str(two), *args], capture_output=True, text=True,
+                          cwd=two.parent, timeout=120)
+    assert proc.returncode == 1
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr.startswith(f"{where}: error: {message.format(two=two)}"), proc.stderr
+
+
+@pytest.mark.parametrize(("args", "where", "message"), [
     (["--controller", "hop", "--creature", "two"], "15:1",
      "sequence 'hop' is written for creature 'one', not 'two'"),
     (["--controller", "think", "--creature", "one"], "19:1",
      "controller 'think' is written for creature 'two', not 'one'"),
+    ([":think", "--creature", "one"], "19:1",
+     "controller 'think' is written for creature 'two', not 'one'"),
 ])
-def test_name_errors_are_located(two: Path, args: list[str], where: str, message: str) -> None:
-    proc = subprocess.run([sys.executable, "-m", "gpdsl.cli", "run", str(two), *args],
-                          capture_output=True, text=True, cwd=ROOT, timeout=120)
+def test_mismatches_are_located_at_the_declaration(
+        two: Path, args: list[str], where: str, message: str) -> None:
+    spec = str(two) + args[0] if args[0].startswith(":") else str(two)
+    rest = args[1:] if args[0].startswith(":") else args
+    proc = subprocess.run(["gpdsl", "run", spec, *rest], capture_output=True, text=True,
+                          cwd=two.parent, timeout=120)
     assert proc.returncode == 1
     assert "Traceback" not in proc.stderr
     assert proc.stderr.startswith(f"{two}:{where}: error: {message}")
@@ -122,7 +143,7 @@ def test_run_checks_the_physics_after_every_step_and_says_why(capsys) -> None:
     # a single `gpdsl run` checks every step, scores it the penalty and says why.
     assert main(["run", adversarial, "--controller", "glitch"]) == 0
     out, err = capsys.readouterr()
-    assert "fitness: -1e+06" in out and "exploded: yes" in out
+    assert "fitness: -1,000,000.0 cm" in out and "exploded: yes" in out
     assert "invalid: joint: joint 'hip' came" in out
     # Springs stiffer than the time step integrates are clamped, and the run says so.
     assert "note: spring 'kick': stiffness 20000 is more than the time step" in err

@@ -2,19 +2,23 @@
 
 ::
 
-    gpdsl evolve FILE --creature NAME --genome tree|sequence [options]
+    gpdsl evolve FILE [--creature NAME] [--genome tree|sequence] [options]
     gpdsl evolve --resume DIR [--workers N] [--executor ...] [--generations N]
 
+``--creature`` defaults to the file's only creature and ``--genome`` to trees.
 Mistakes in the program or the seed controllers are located
 :class:`~gpdsl.errors.DslError` (exit 1); an unusable ``--out``, ``--resume``
 or executor is a :class:`~gpdsl.evolution.rundir.RunError` (exit 1); option values
 that make no sense are usage errors (exit 2). All of them are found before the
 run directory is created. numpy, pymunk and rich load only when the command runs.
+The run directory actually written is printed first and last, with the commands
+that look at it.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -39,14 +43,14 @@ OPTION_FLAGS: dict[str, str] = {
 }
 
 
-def _integer(low: int) -> Any:
+def _integer(low: int, why: str = "") -> Any:
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
         if value < low:
-            raise argparse.ArgumentTypeError(f"must be at least {low}, found {value}")
+            raise argparse.ArgumentTypeError(f"must be at least {low}{why}, found {value}")
         return value
     return parse
 
@@ -85,22 +89,27 @@ def register(subparsers: Any) -> None:
                     "writing a run directory (best.gp, populations, lineage, checkpoints).")
     p.add_argument("file", nargs="?", metavar="FILE", help="the program (creature and "
                    "seed controllers); optional with --resume")
-    p.add_argument("--creature", metavar="NAME", help="the creature to evolve for")
+    p.add_argument("--creature", metavar="NAME", help="the creature to evolve for "
+                   "(default: the file's only creature)")
     p.add_argument("--genome", choices=("tree", "sequence"),
-                   help="expression trees or sequences of commands")
+                   help="expression trees or sequences of commands (default tree)")
     run = p.add_argument_group("run")
-    run.add_argument("--population", type=_integer(1), metavar="N",
+    run.add_argument("--population", metavar="N",
+                     type=_integer(2, " (selection needs two individuals to choose between)"),
                      help=f"individuals per generation (default {d.population})")
     run.add_argument("--generations", type=_integer(1), metavar="N",
                      help=f"generations, counting the initial one (default {d.generations})")
     run.add_argument("--seed", type=_integer(0), metavar="N",
                      help=f"seed of the random generator (default {d.seed})")
-    run.add_argument("--seed-controller", action="extend", nargs="+", metavar="NAME",
-                     dest="seed_controllers", help="hand-written controllers of FILE to "
-                     "put in the initial population (repeatable)")
-    run.add_argument("--out", metavar="DIR", help="the run directory (default "
-                     "runs/CREATURE-GENOME-seedSEED, numbered if it exists)")
-    run.add_argument("--resume", metavar="DIR", help="continue the run in DIR")
+    run.add_argument("--seed-controller", action="append", metavar="SPEC",
+                     dest="seed_controllers", help="a controller to put in the initial "
+                     "population: a NAME in FILE, or any SPEC (OTHER.gp:NAME, RUNDIR, "
+                     "RUNDIR@GEN[:NAME]); repeat it for several")
+    run.add_argument("--out", metavar="DIR", help="the run directory, new or empty "
+                     "(default runs/CREATURE-GENOME-seedSEED, or the first free "
+                     "...-2, -3, ... if that exists; the directory used is printed)")
+    run.add_argument("--resume", metavar="DIR", help="continue the run in DIR; with "
+                     "--generations N, extend a finished run to N generations")
     run.add_argument("--seconds", type=seconds_arg, metavar="S",
                      help="simulated seconds per evaluation (default: the creature's "
                           "duration, 10 s)")
@@ -245,6 +254,67 @@ def _check_resume(args: argparse.Namespace, parser: argparse.ArgumentParser) -> 
                              f"({root / 'source.gp'})", args.file, 0, 0)
 
 
+def _interrupted(target: Path) -> int:
+    """Ctrl-C: one line that says how to go on (the CLI adds nothing)."""
+    from gpdsl.evolution import rundir as R
+
+    if R.is_run(target):
+        print(f"interrupted; continue with: gpdsl evolve --resume {target}", file=sys.stderr)
+    else:
+        print("interrupted before the run directory was written", file=sys.stderr)
+    return 130
+
+
+def _only_creature(path: str) -> str:
+    """``--creature``'s default: the file's only creature (a located error otherwise)."""
+    from gpdsl.errors import DslError
+    from gpdsl.syntax.parser import load
+    from gpdsl.types import check
+
+    module = check(load(path))
+    names = [c.name for c in module.creatures]
+    if len(names) == 1:
+        return names[0]
+    listing = ", ".join(f"'{n}'" for n in names) or "none"
+    raise DslError(f"{len(names)} creatures to choose from ({listing}); name one with "
+                   "--creature NAME", path, 0, 0)
+
+
+def _same_file(a: str, b: str) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def _seeds(file: str, specs: list[str] | None, creature: str) -> list[Any]:
+    """Each ``--seed-controller``: a name declared in FILE stays a name (run.json
+    records it); any other SPEC is resolved to its declaration, which must be
+    written for a creature of the same name and shape."""
+    from gpdsl.evolution.spec import PathError, resolve
+    from gpdsl.syntax.parser import load
+
+    if not specs:
+        return []
+    module = load(file)
+    out: list[Any] = []
+    for spec in specs:
+        if spec.isidentifier() and (module.find(spec) is not None or not Path(spec).exists()):
+            out.append(spec)
+            continue
+        target = resolve(spec)
+        if target.run is None and _same_file(target.path, file):
+            out.append(target.controller.name)  # FILE:NAME of FILE itself is a name
+            continue
+        mine = module.creature(creature)
+        if target.creature.name != creature or (mine is not None and target.creature != mine):
+            raise PathError(f"{target.kind} '{target.controller.name}' is written for "
+                            f"creature '{target.creature.name}' of {target.path}, which is "
+                            f"not the creature '{creature}' of {file}", spec)
+        out.append(target.controller)
+    return out
+
+
 def _cmd_evolve(args: argparse.Namespace) -> int:
     parser: argparse.ArgumentParser = args._parser
     if args.workers is not None and args.executor not in (None, "process"):
@@ -256,31 +326,39 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
     if args.resume is not None:
         _check_resume(args, parser)
         target = Path(args.resume)
+        _say(args, f"continuing {target}")
         try:
             result = resume(target, generations=args.generations, workers=args.workers,
                             executor=args.executor, progress=progress)
         except KeyboardInterrupt:
-            print(f"interrupted; continue with: gpdsl evolve --resume {target}",
-                  file=sys.stderr)
-            raise
+            return _interrupted(target)
         return _finish(result, args, target)
-    if args.file is None or args.creature is None or args.genome is None:
-        missing = [f for f, v in (("FILE", args.file), ("--creature", args.creature),
-                                  ("--genome", args.genome)) if v is None]
-        parser.error(f"{', '.join(missing)} required (or --resume DIR)")
+    if args.file is None:
+        parser.error("FILE required (or --resume DIR)")
+    creature = args.creature if args.creature is not None else _only_creature(args.file)
+    genome = args.genome or "tree"
     given = _given(args)
-    if "elitism" not in given and "population" in given:
-        # The default elitism (2) must not make a tiny population an error.
-        given["elitism"] = min(Options().elitism, max(0, given["population"] - 1))
+    if "elitism" not in given and "population" in given \
+            and Options().elitism >= given["population"]:
+        # The default elitism (2) must not make a tiny population an error; say so.
+        given["elitism"] = given["population"] - 1
+        _say(args, f"note: --elitism {given['elitism']} for a population of "
+                   f"{given['population']} (the default {Options().elitism} would keep "
+                   "every individual)")
     try:
         options = Options(**given)
     except ValueError as err:
         parser.error(_flags(err))
+    seeds = _seeds(args.file, args.seed_controllers, creature)
+    wanted = default_out(creature, genome, options.seed, numbered=False)
     target = Path(args.out) if args.out is not None else default_out(
-        args.creature, args.genome, options.seed)
+        creature, genome, options.seed)
+    if args.out is None and target != wanted:
+        _say(args, f"writing {target} ({wanted} holds an earlier run)")
+    else:
+        _say(args, f"writing {target}")
     try:
-        result = evolve(args.file, args.creature, args.genome,
-                        seed_controllers=args.seed_controllers or (), out=target,
+        result = evolve(args.file, creature, genome, seed_controllers=seeds, out=target,
                         workers=args.workers, executor=args.executor, progress=progress,
                         options=options)
     except ValueError as err:  # e.g. more seed controllers than the population holds
@@ -288,16 +366,32 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
             raise
         parser.error(_flags(err))
     except KeyboardInterrupt:
-        if target.exists():
-            print(f"interrupted; continue with: gpdsl evolve --resume {target}",
-                  file=sys.stderr)
-        raise
+        return _interrupted(target)
     return _finish(result, args, target)
 
 
-def _finish(result: Any, args: argparse.Namespace, target: Path) -> int:
+def _say(args: argparse.Namespace, text: str) -> None:
     if not args.quiet:
-        print(f"best fitness {result.best_fitness:.6g} ({result.best_name}, generation "
-              f"{result.best_generation}) after {result.generations} generations: "
-              f"{target / 'best.gp'}")
+        print(text, file=sys.stderr)
+
+
+def _finish(result: Any, args: argparse.Namespace, target: Path) -> int:
+    if args.quiet:
+        return 0
+    from gpdsl.console import cm
+
+    n = result.generations
+    span = "0" if n == 1 else f"0–{n - 1}"
+    print(f"best: {cm(result.best_fitness)} cm by {result.best_name} in generation "
+          f"{result.best_generation} (of {span}): {target / 'best.gp'}")
+    steps = [(f"gpdsl play {target}", f"watch it: {target}-best.html and .gif"),
+             (f"gpdsl report {target}", f"charts, program, player: {target / 'report.html'}")]
+    if n > 1:
+        steps.append((f"gpdsl diff {target}@0 {target}@{n - 1}", "what evolution changed"))
+    steps.append((f"gpdsl evolve --resume {target} --generations {2 * n}",
+                  "evolve it further"))
+    width = max(len(command) for command, _ in steps)
+    print("next:")
+    for command, why in steps:
+        print(f"  {command.ljust(width)}  # {why}")
     return 0

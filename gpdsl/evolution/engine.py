@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import collections
 import concurrent.futures as cf
+import dataclasses
 import hashlib
 import math
 import os
@@ -86,6 +87,9 @@ class _Setup:
     creature: A.Creature
     genome: str
     seeds: tuple[Genotype, ...]
+    #: Seeds that came from outside the program (another file, a run directory),
+    #: kept in the run directory's ``seeds.gp`` so that it stays self-contained.
+    foreign: tuple[Genotype, ...] = ()
 
 
 def _digest(text: str) -> bytes:
@@ -97,10 +101,12 @@ def _names(decls: Iterable[Any]) -> str:
 
 
 def prepare(file: str | os.PathLike[str] | A.Module, creature: str, genome: str,
-            seed_controllers: Iterable[str] = ()) -> _Setup:
+            seed_controllers: Iterable[str | Genotype] = ()) -> _Setup:
     """Read, check and resolve everything a run needs from its program, raising a
     located :class:`~gpdsl.errors.DslError` for any mistake, before anything is
-    written."""
+    written. A seed is the name of a controller of the program, or a controller
+    declaration from elsewhere (written for a creature of the same name and
+    shape); those are renamed where their names would clash."""
     from gpdsl.syntax.parser import load
     from gpdsl.types import check
 
@@ -124,30 +130,93 @@ def prepare(file: str | os.PathLike[str] | A.Module, creature: str, genome: str,
                     f"{_names(module.creatures)}", body.pos if body is not None else first)
     want = A.Controller if genome == "tree" else A.Sequence
     seeds: list[Genotype] = []
-    for name in seed_controllers:
+    foreign: list[Genotype] = []
+    taken = {d.name for d in module.decls}
+    for item in seed_controllers:
+        if not isinstance(item, str):
+            if item.creature != body.name:
+                raise DslError(f"seed {_kind(item)} '{item.name}' is written for creature "
+                               f"'{item.creature}', not '{body.name}'", filename, 0, 0)
+            name, k = item.name, 1
+            while name in taken:
+                k += 1
+                name = f"{item.name}_{k}"
+            taken.add(name)
+            item = dataclasses.replace(item, name=name)
+            # Its components must be this creature's: a same-named creature of
+            # another shape is a type error here, not a crash mid-run.
+            from gpdsl.types import check_controller
+
+            check_controller(item, body)
+            if not isinstance(item, want):
+                raise DslError(f"seed {_kind(item)} '{name}' is {_what(item)}, but --genome "
+                               f"{genome} evolves {_what_genome(genome)}", filename, 0, 0)
+            seeds.append(item)
+            foreign.append(item)
+            continue
+        name = item
         decl = module.find(name)
         if not isinstance(decl, (A.Controller, A.Sequence)):
             what = "" if decl is None else f" ('{name}' is a creature)"
             raise error(f"no controller '{name}' in this file{what}; controllers here: "
                         f"{_names(module.controllers)}", decl.pos if decl else first)
-        kind = "sequence" if isinstance(decl, A.Sequence) else "controller"
         if decl.creature != body.name:
-            raise error(f"seed {kind} '{name}' is written for creature '{decl.creature}', "
-                        f"not '{body.name}'", decl.pos)
+            raise error(f"seed {_kind(decl)} '{name}' is written for creature "
+                        f"'{decl.creature}', not '{body.name}'", decl.pos)
         if not isinstance(decl, want):
-            other = ("a sequence of commands" if kind == "sequence"
-                     else "a controller of expression trees")
-            raise error(f"seed {kind} '{name}' is {other}, but --genome {genome} evolves "
-                        f"{'expression trees' if genome == 'tree' else 'sequences of commands'}",
-                        decl.pos)
+            raise error(f"seed {_kind(decl)} '{name}' is {_what(decl)}, but --genome "
+                        f"{genome} evolves {_what_genome(genome)}", decl.pos)
         seeds.append(decl)
-    return _Setup(text, filename, body, genome, tuple(seeds))
+    return _Setup(text, filename, body, genome, tuple(seeds), tuple(foreign))
 
 
-def default_out(creature: str, genome: str, seed: int, root: Path = Path("runs")) -> Path:
-    """``runs/CREATURE-GENOME-seedSEED``, or the first of ``...-2``, ``...-3``, ...
-    that does not exist yet."""
+def _kind(decl: Genotype) -> str:
+    return "sequence" if isinstance(decl, A.Sequence) else "controller"
+
+
+def _what(decl: Genotype) -> str:
+    return ("a sequence of commands" if isinstance(decl, A.Sequence)
+            else "a controller of expression trees")
+
+
+def _what_genome(genome: str) -> str:
+    return "expression trees" if genome == "tree" else "sequences of commands"
+
+
+SEEDS_FILE = "seeds.gp"
+
+
+def _seeds_text(setup: _Setup) -> str:
+    """``seeds.gp``: the foreign seeds with the run's creature, checkable alone."""
+    head = ("# Seed controllers of this run that came from outside source.gp "
+            "(gpdsl evolve --seed-controller SPEC).\n")
+    return head + format(A.Module((setup.creature, *setup.foreign)))
+
+
+def _run_seeds(root: Path, run: dict[str, Any]) -> list[str | Genotype]:
+    """The seeds a run was started with: names of source.gp, or declarations
+    from its ``seeds.gp``."""
+    path = root / SEEDS_FILE
+    if not path.exists():
+        return list(run["seed_controllers"])
+    from gpdsl.syntax.parser import load
+    from gpdsl.types import check
+
+    module = check(load(path))
+    out: list[str | Genotype] = []
+    for name in run["seed_controllers"]:
+        decl = module.find(name)
+        out.append(decl if isinstance(decl, (A.Controller, A.Sequence)) else name)
+    return out
+
+
+def default_out(creature: str, genome: str, seed: int, root: Path = Path("runs"), *,
+                numbered: bool = True) -> Path:
+    """``runs/CREATURE-GENOME-seedSEED``, or (``numbered``) the first of ``...-2``,
+    ``...-3``, ... that does not exist yet."""
     base = root / f"{creature}-{genome}-seed{seed}"
+    if not numbered:
+        return base
     path, k = base, 1
     while path.exists():
         k += 1
@@ -179,6 +248,8 @@ def _create(out: Path, setup: _Setup, options: Options) -> None:
                "seed_controllers": [s.name for s in setup.seeds]}
         R.write_text(tmp / "run.json", R.dumps(run) + "\n")
         R.write_text(tmp / "source.gp", setup.source_text)
+        if setup.foreign:
+            R.write_text(tmp / SEEDS_FILE, _seeds_text(setup))
         (tmp / "population").mkdir()
         (tmp / "lineage").mkdir()
         os.rename(tmp, out)  # replaces an empty directory, fails on anything else
@@ -225,6 +296,7 @@ class _Run:
                  evaluator: Evaluator, reporter: Reporter,
                  on_generation: OnGeneration | None) -> None:
         self.rundir, self.creature, self.genome = rundir, creature, genome
+        self.creature_text = format(A.Module((creature,)))
         self.options, self.evaluator, self.reporter = options, evaluator, reporter
         self.on_generation = on_generation
         self.rng = np.random.default_rng(options.seed)
@@ -359,6 +431,9 @@ class _Run:
                 if i:
                     f.write("\n")
                 f.write(R.population_block(ind.text, ind.name, ind.fitness, ind.invalid))
+            # The creature too, so that `gpdsl check` and any reader accept the file
+            # on its own; after the population, so its line numbers start at 1.
+            f.write("\n" + R.CREATURE_COMMENT + "\n" + self.creature_text)
         with R.atomic_file(R.lineage_path(d, g)) as f:
             for ind in pop:
                 entry: dict[str, Any] = {"name": ind.name, "op": ind.op,
@@ -425,7 +500,8 @@ def _reporter(progress: bool | Reporter) -> Reporter:
 
 
 def evolve(file: str | os.PathLike[str] | A.Module, creature: str, genome: str = "tree", *,
-           seed_controllers: Iterable[str] = (), out: str | os.PathLike[str] | None = None,
+           seed_controllers: Iterable[str | Genotype] = (),
+           out: str | os.PathLike[str] | None = None,
            workers: int | None = None, executor: str | cf.Executor | None = None,
            progress: bool | Reporter = False, on_generation: OnGeneration | None = None,
            options: Options | None = None, **option_values: Any) -> RunResult:
@@ -506,7 +582,7 @@ def resume(rundir: str | os.PathLike[str], *, generations: int | None = None,
                              f"--generations {generations} would undo some", str(root), 0, 0)
         opts = opts.replace(generations=generations)
     setup = prepare(root / "source.gp", run["creature"], run["genome"],
-                    run["seed_controllers"])
+                    _run_seeds(root, run))
     # Everything the checkpoint needs is read and checked before anything is changed.
     rng = np.random.default_rng(opts.seed)
     window: list[tuple[int, dict[bytes, Result]]] = []

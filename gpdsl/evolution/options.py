@@ -162,7 +162,9 @@ class Options:
     every_spread: bool = True
 
     def __post_init__(self) -> None:
-        _int("population", self.population, 1, 9999)  # names have four digits
+        # Two at least: selection needs something to choose between. Four digits
+        # in the individuals' names.
+        _int("population", self.population, 2, 9999)
         _int("generations", self.generations, 1, 9999)
         _int("seed", self.seed, 0)
         for key in ("crossover_rate", "mutation_rate", "p_mut"):
@@ -172,11 +174,9 @@ class Options:
             object.__setattr__(self, key, float(getattr(self, key)))
         _int("tournament", self.tournament, 1)
         _int("elitism", self.elitism, 0)
-        if self.population > 1 and self.elitism >= self.population:
+        if self.elitism >= self.population:
             raise OptionError("{elitism} ({e}) must be smaller than {population} ({n}), "
                               "or no offspring is ever made", e=self.elitism, n=self.population)
-        if self.population == 1 and self.elitism > 1:
-            raise OptionError("{elitism} cannot exceed a {population} of 1")
         _int("max_depth", self.max_depth, 1)
         _int("max_size", self.max_size, 1)
         _int("max_length", self.max_length, 1)

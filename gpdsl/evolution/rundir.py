@@ -190,6 +190,10 @@ def read_checkpoint(rundir: Path) -> dict[str, Any] | None:
 
 # --- populations ----------------------------------------------------------------------
 
+#: Heads the creature at the end of every population file.
+CREATURE_COMMENT = "# The run's creature, so that this file checks on its own."
+
+
 def invalid_comment(invalid: str) -> str:
     return INVALID_COMMENT + invalid
 
@@ -245,9 +249,11 @@ def _source(rundir: Path) -> tuple[dict[str, Any], A.Creature]:
 def load_generation(rundir: str | os.PathLike[str], generation: int
                     ) -> tuple[A.Module, list[Member]]:
     """Generation ``generation`` of a run: the parsed module (the population's
-    declarations followed by the run's creature, so ``module.creature(name)`` and
+    declarations and the run's creature, so ``module.creature(name)`` and
     ``module.find("g0003i0017")`` work) and its individuals in order, with their
     fitness. Parsed with :func:`gpdsl.parse` and type-checked; nothing is eval'ed.
+    Population files carry the creature; those of older runs do not, and get
+    source.gp's.
     """
     from gpdsl.syntax.parser import parse
     from gpdsl.syntax.printer import format
@@ -261,9 +267,18 @@ def load_generation(rundir: str | os.PathLike[str], generation: int
     except OSError as err:
         raise RunError(f"no generation {generation} in this run ({err.strerror or err})",
                        str(path), 0, 0) from None
-    # The creature goes *after* the population so that line numbers in errors are
-    # the population file's own; sequences resolve against any creature in the text.
-    module = check(parse(text + "\n" + format(creature), filename=str(path)))
+    try:
+        module: A.Module | None = parse(text, filename=str(path))
+    except DslError:
+        module = None  # an older run's file: its sequences name a creature it lacks
+    if module is None or module.creature(creature.name) is None:
+        # The creature goes *after* the population so that line numbers in errors
+        # are the population file's own.
+        module = parse(text + "\n" + format(creature), filename=str(path))
+    elif module.creature(creature.name) != creature:
+        raise RunError(f"its creature '{creature.name}' differs from source.gp's",
+                       str(path), 0, 0)
+    module = check(module)
     members = []
     for decl in module.decls:
         if isinstance(decl, (A.Controller, A.Sequence)):

@@ -17,7 +17,7 @@ import json
 import os
 import sys
 
-from gpdsl.cli import seconds_arg
+from gpdsl.console import seconds_arg
 from gpdsl.errors import DslError
 from gpdsl.show.runspec import ShowError
 from gpdsl.syntax import ast as A
@@ -26,58 +26,40 @@ __all__ = ["register", "resolve_controller"]
 
 
 def resolve_controller(spec: str) -> tuple[A.Module, A.Controller | A.Sequence]:
-    """``FILE`` (its only controller), ``FILE:NAME``, or a run directory spec
-    (``RUNDIR``, ``RUNDIR@GEN``, ``RUNDIR@GEN:NAME``)."""
-    from gpdsl.show.runspec import resolve_spec, split_spec
-    from gpdsl.syntax.parser import load
-    from gpdsl.types import check
+    """(module, controller) of any SPEC (see :func:`gpdsl.show.runspec.resolve`)."""
+    from gpdsl.show.runspec import resolve
 
-    run = split_spec(spec)
-    if run is not None:
-        module, _, decl, _ = resolve_spec(run)
-        return module, decl
-    path, name = spec, None
-    if not os.path.exists(spec) and ":" in spec:
-        path, _, name = spec.rpartition(":")
-    module = check(load(path))
-    ctls = module.controllers
-    if name is None:
-        if len(ctls) != 1:
-            names = ", ".join(c.name for c in ctls) or "none"
-            raise DslError(f"{path} has {len(ctls)} controllers ({names}); name one as "
-                           f"{path}:NAME", path, 0, 0)
-        return module, ctls[0]
-    found = module.find(name)
-    if not isinstance(found, (A.Controller, A.Sequence)):
-        names = ", ".join(c.name for c in ctls) or "none"
-        raise DslError(f"no controller or sequence '{name}' in {path} (there are: {names})",
-                       path, 0, 0)
-    return module, found
+    target = resolve(spec)
+    return target.module, target.controller
 
 
 def _cmd_diff(args: argparse.Namespace) -> int:
-    from gpdsl.cli import _color, report
-    from gpdsl.show.diff import diff_controllers, render, render_stat
+    from gpdsl.console import report, use_color as _color
+    from gpdsl.show.diff import (diff_controllers, render, render_identical, render_script,
+                                 render_stat)
 
     try:
         _, old = resolve_controller(args.old)
         _, new = resolve_controller(args.new)
-        d = diff_controllers(old, new)
+        d = diff_controllers(old, new, simplify=not args.as_written,
+                             labels=(args.old, args.new))
     except DslError as err:
         report(err)
         return 2  # like diff(1): trouble is 2, "different" is 1
-    if d.identical:
-        if args.json:
-            print(json.dumps(d.to_json(), indent=2))
-        return 0
-    if args.json:
+    if args.json:  # always a document, "identical": true included
         print(json.dumps(d.to_json(), indent=2))
+    elif d.identical:
+        # A person at a terminal is told; a pipe gets nothing, as from diff(1).
+        if sys.stdout.isatty():
+            sys.stdout.write(render_identical(d))
     elif args.stat:
         sys.stdout.write(render_stat(d))
+    elif args.script:
+        sys.stdout.write(render_script(d))
     else:
         color = {"always": True, "never": False}.get(args.color, _color(sys.stdout))
         sys.stdout.write(render(d, color=color))
-    return 1
+    return 0 if d.identical else 1
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -110,49 +92,22 @@ def _fps(text: str) -> float:
 
 def _play_target(args: argparse.Namespace
                  ) -> tuple[A.Creature, A.Controller | A.Sequence, float | None, str]:
-    """(creature, controller, seconds, default output stem) that ``play`` plays."""
-    from gpdsl.show.runspec import RunSpec, resolve_spec, run_seconds, split_spec
-    from gpdsl.syntax.parser import load
-    from gpdsl.types import check
-    from gpdsl.world.command import resolve
+    """(creature, controller, seconds, default output stem) that ``play`` plays.
 
-    run = split_spec(args.spec)
-    if run is not None:
-        if args.controller is not None:
-            if run.name is not None:
-                raise ShowError("this names an individual already; drop --controller",
-                                args.spec)
-            if run.generation is None:
-                raise ShowError("--controller with a run directory needs a generation: "
-                                "RUNDIR@GEN --controller NAME (or RUNDIR@GEN:NAME)", args.spec)
-            run = RunSpec(run.rundir, run.generation, args.controller)
-        module, creature, ctl, _ = resolve_spec(run)
-        if args.creature is not None and args.creature != creature.name:
-            raise ShowError(f"this run is for creature '{creature.name}', not "
-                            f"'{args.creature}'", args.spec)
-        seconds = args.seconds if args.seconds is not None else run_seconds(run.rundir)
-        stem = os.path.basename(os.path.normpath(run.rundir)) or "run"
-        if run.generation is not None:
-            stem += f"-gen{run.generation}"
-        return creature, ctl, seconds, f"{stem}-{ctl.name}"
-    path, name = args.spec, args.controller
-    if not os.path.exists(path) and ":" in path:  # FILE:NAME, as diff takes it
-        path, _, name = path.rpartition(":")
-        if args.controller is not None and args.controller != name:
-            raise ShowError("the controller is named twice (FILE:NAME and --controller)",
-                            args.spec)
-    module = check(load(path))
-    if name is None:
-        ctls = module.controllers
-        if args.creature is not None:
-            ctls = tuple(c for c in ctls if c.creature == args.creature)
-        if len(ctls) != 1:
-            names = ", ".join(c.name for c in ctls) or "none"
-            raise ShowError(f"{len(ctls)} controllers to choose from ({names}); name one "
-                            f"with --controller", path)
-        name = ctls[0].name
-    creature, ctl = resolve(module, name, args.creature)
-    return creature, ctl, args.seconds, f"{creature.name}-{ctl.name}"
+    The default output for a run directory goes beside it (``runs/X-best``), not
+    into the current folder, which is often a repository's root; a FILE's goes
+    into the current folder as ``CREATURE-CONTROLLER``."""
+    from gpdsl.show.runspec import resolve
+
+    target = resolve(args.spec, controller=args.controller, creature=args.creature)
+    seconds = args.seconds if args.seconds is not None else target.seconds
+    ctl = target.controller
+    if target.run is not None:
+        stem = os.path.normpath(target.run.rundir)
+        if target.run.generation is not None:
+            stem += f"-gen{target.run.generation}"
+        return target.creature, ctl, seconds, f"{stem}-{ctl.name}"
+    return target.creature, ctl, seconds, f"{target.creature.name}-{ctl.name}"
 
 
 def _out_stem(out: str | None, default: str) -> str:
@@ -183,8 +138,10 @@ def _cmd_play(args: argparse.Namespace) -> int:
     sc = scene(result.trajectory, creature, fitness=result.fitness, distance=result.distance,
                exploded=result.exploded)
     frames = len(sc["frames"]["t"])
-    print(f"{creature.name} / {ctl.name}: fitness {result.fitness:.6g}, distance "
-          f"{result.distance:.6g} cm in {result.seconds:.6g} s"
+    from gpdsl.console import cm
+
+    print(f"{creature.name} / {ctl.name}: fitness {cm(result.fitness)} cm, distance "
+          f"{cm(result.distance)} cm in {result.seconds:g} s"
           + (" (exploded)" if result.exploded else ""))
     if not args.no_html:
         write_text(stem + ".html", player_page(sc, ctl, creature))
@@ -198,35 +155,50 @@ def _cmd_play(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from gpdsl.show.report import build_report
-    from gpdsl.show.runspec import split_spec, write_text
+    """RUNDIR: the run's page, in it; RUNDIR@GEN[:NAME]: the same page about that
+    individual, beside the run directory; FILE[:NAME]: a page of the program and
+    its player, in the current folder."""
+    from gpdsl.show.report import build_report, program_report
+    from gpdsl.show.runspec import resolve, split_spec, write_text
 
-    run = split_spec(args.rundir)
-    if run is None or run.generation is not None:
-        raise ShowError("expected a run directory (one with a run.json)", args.rundir)
-    out = args.out or os.path.join(args.rundir, "report.html")
-    write_text(out, build_report(args.rundir, seconds=args.seconds))
+    run = split_spec(args.spec)
+    if run is not None and run.generation is None and run.name is None:
+        out = args.out or os.path.join(args.spec, "report.html")
+        text = build_report(run.rundir, seconds=args.seconds)
+    elif run is not None:
+        target = resolve(args.spec)  # the individual must exist before anything runs
+        assert target.run is not None
+        label = f"gen{run.generation}-{target.controller.name}"
+        out = args.out or f"{os.path.normpath(run.rundir)}-{label}-report.html"
+        text = build_report(run.rundir, seconds=args.seconds, individual=target.run)
+    else:
+        target = resolve(args.spec)
+        out = args.out or f"{target.creature.name}-{target.controller.name}-report.html"
+        text = program_report(target, seconds=args.seconds)
+    write_text(out, text)
     print(f"wrote {out}")
     return 0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    from gpdsl.show.runspec import SPEC_HELP
+
     p = sub.add_parser(
         "play", help="simulate a controller and write an HTML player and an animated GIF",
         description="Simulate a controller on its creature and write PATH.html (a "
-                    "self-contained player) and PATH.gif. SPEC is a FILE (with "
-                    "--controller NAME, unless it has one controller), FILE:NAME, or a run "
-                    "directory: RUNDIR (its best), RUNDIR@GEN (best of generation GEN) or "
-                    "RUNDIR@GEN:NAME.")
+                    f"self-contained player) and PATH.gif. {SPEC_HELP}.")
     p.add_argument("spec", metavar="SPEC")
     p.add_argument("--creature", metavar="NAME",
                    help="the creature (default: the one the controller is written for)")
     p.add_argument("--controller", metavar="NAME",
-                   help="a controller or sequence in FILE (needed when it has several)")
+                   help="a controller or sequence of FILE, or an individual of RUNDIR@GEN "
+                        "(the same as SPEC:NAME)")
     p.add_argument("--seconds", type=seconds_arg, default=None, metavar="S",
                    help="simulated time (default: the run's, else the creature's duration)")
     p.add_argument("--out", metavar="PATH",
-                   help="output path without extension (default: CREATURE-CONTROLLER)")
+                   help="output path without extension (default: beside a run directory "
+                        "RUNDIR-CONTROLLER or RUNDIR-genGEN-CONTROLLER, for a FILE "
+                        "CREATURE-CONTROLLER in the current folder)")
     p.add_argument("--fps", type=_fps, default=20.0, metavar="F",
                    help="GIF frames per second (default 20, at most 50)")
     p.add_argument("--size", type=_size, default=(480, 270), metavar="WxH",
@@ -236,25 +208,44 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_play)
 
     p = sub.add_parser(
-        "report", help="write a run directory's report page (charts, best program, player)",
-        description="Write one self-contained HTML page about a run: fitness and program "
-                    "size over generations, the best program, its diff against the "
-                    "previous best, and a player of it.")
-    p.add_argument("rundir", metavar="RUNDIR")
-    p.add_argument("--out", metavar="FILE", help="where to write (default RUNDIR/report.html)")
+        "report", help="write a run's report page (player, charts, diff, program)",
+        description="Write one self-contained HTML page: for a run directory, a player "
+                    "of its best, fitness and program size over generations, the diff "
+                    "against the previous best and the best program; for RUNDIR@GEN[:NAME] "
+                    "the same about that individual; for a FILE, its player and program. "
+                    f"{SPEC_HELP}.")
+    p.add_argument("spec", metavar="SPEC")
+    p.add_argument("--out", metavar="FILE",
+                   help="where to write (default: RUNDIR/report.html; beside the run "
+                        "directory RUNDIR-genGEN-NAME-report.html for one individual; "
+                        "CREATURE-CONTROLLER-report.html for a FILE)")
     p.add_argument("--seconds", type=seconds_arg, default=None, metavar="S",
-                   help="simulated time of the player (default: the run's)")
+                   help="simulated time of the player (default: the run's, else the "
+                        "creature's duration)")
     p.set_defaults(func=_cmd_report)
 
     p = sub.add_parser(
-        "diff", help="structural diff of two controllers (exit 0 same, 1 different)",
-        description="Compare two controllers of one creature node by node. A and B are "
-                    "FILE (its only controller), FILE:NAME, or a run directory spec: "
-                    "RUNDIR, RUNDIR@GEN, RUNDIR@GEN:NAME.",
+        "diff", help="structural diff of two controllers (exit 0 same, 1 different, 2 trouble)",
+        description="Compare two controllers of one creature node by node, and print "
+                    "each changed component once, in the layout of `gpdsl fmt`, with "
+                    "the changes marked in place: colour on a terminal, [-deleted-] "
+                    "{+inserted+} [~moved~] when piped. Trees are simplified first (as "
+                    "a run's best.gp is), so like is compared with like; --as-written "
+                    "compares them as they are. Identical: 'identical' on a terminal, "
+                    "nothing when piped. A and B are SPECs: "
+                    f"{SPEC_HELP.removeprefix('SPEC is ')}.",
     )
     p.add_argument("old", metavar="A")
     p.add_argument("new", metavar="B")
-    p.add_argument("--stat", action="store_true", help="edit counts and distance per component")
-    p.add_argument("--json", action="store_true", help="the edit script as JSON")
-    p.add_argument("--color", choices=("auto", "always", "never"), default="auto")
+    shown = p.add_mutually_exclusive_group()
+    shown.add_argument("--stat", action="store_true",
+                       help="edit counts and distance per component")
+    shown.add_argument("--script", action="store_true",
+                       help="the edit script (update, move, delete, insert, replace by "
+                            "AST path) instead of the marked program")
+    shown.add_argument("--json", action="store_true", help="the edit script as JSON")
+    p.add_argument("--as-written", "--no-simplify", dest="as_written", action="store_true",
+                   help="compare the trees as written, not simplified")
+    p.add_argument("--color", choices=("auto", "always", "never"), default="auto",
+                   help="colour the marks (default: on a terminal, unless NO_COLOR)")
     p.set_defaults(func=_cmd_diff)

@@ -1,37 +1,26 @@
-"""Controllers named by run-directory specs, for `gpdsl play`, `diff` and `report`.
+"""What the show stage reads from run directories: the per-generation summary,
+and the SPECs of :mod:`gpdsl.evolution.spec` (re-exported here for the pages).
 
-A spec (the lead's run-directory layout) is one of
-
-* ``RUNDIR`` — the run's best controller so far (``best.gp``);
-* ``RUNDIR@GEN`` — the best individual of generation ``GEN``;
-* ``RUNDIR@GEN:NAME`` — the individual ``NAME`` of generation ``GEN``.
-
-A path is a run directory when it is a directory with a ``run.json``; anything
-else is left to the caller (a FILE or FILE:NAME spec). Reading goes through
-:mod:`gpdsl.evolution.rundir` (strict JSON, gpdsl source parsed with
-:func:`gpdsl.parse`, nothing eval'ed), so every reader of a run agrees on its
-format; this module only adds the spec syntax and the per-generation summary.
+Reading goes through :mod:`gpdsl.evolution.rundir` (strict JSON, gpdsl source
+parsed with :func:`gpdsl.parse`, nothing eval'ed), so every reader of a run
+agrees on its format.
 """
 
 from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
-from gpdsl.errors import DslError
+from gpdsl.evolution.spec import (SPEC_HELP, PathError, RunSpec, Target, resolve,
+                                  resolve_spec, run_seconds, split_spec)
 from gpdsl.files import write_atomic
-from gpdsl.syntax import ast as A
 
-__all__ = ["ShowError", "write_text", "RunSpec", "split_spec", "resolve_spec",
-           "read_generations", "improvements", "run_seconds"]
+__all__ = ["ShowError", "write_text", "RunSpec", "Target", "resolve", "split_spec",
+           "resolve_spec", "read_generations", "improvements", "run_seconds", "SPEC_HELP"]
 
-
-class ShowError(DslError):
-    """A mistake about a file or a directory as a whole (no line to point at):
-    rendered ``PATH: error: MESSAGE`` rather than with a ``:0:0`` location."""
+#: A mistake about a file or a directory as a whole (one class for the whole CLI).
+ShowError = PathError
 
 
 def write_text(path: str, text: str | bytes) -> None:
@@ -40,79 +29,6 @@ def write_text(path: str, text: str | bytes) -> None:
         write_atomic(path, text)
     except OSError as err:
         raise ShowError(f"cannot write: {err.strerror or err}", path) from None
-
-
-@dataclass(frozen=True, slots=True)
-class RunSpec:
-    rundir: str
-    generation: int | None = None
-    name: str | None = None
-
-    def __str__(self) -> str:
-        out = self.rundir
-        if self.generation is not None:
-            out += f"@{self.generation}"
-        if self.name is not None:
-            out += f":{self.name}"
-        return out
-
-
-def _is_run(path: str) -> bool:
-    return os.path.isdir(path) and os.path.isfile(os.path.join(path, "run.json"))
-
-
-def split_spec(spec: str) -> RunSpec | None:
-    """The run spec ``spec`` stands for, or None when it names no run directory."""
-    if _is_run(spec):
-        return RunSpec(spec)
-    base, at, rest = spec.rpartition("@")
-    if not at or not _is_run(base):
-        if os.path.isdir(spec):
-            raise ShowError("not a gpdsl run directory (it has no run.json)", spec)
-        return None
-    gen_text, colon, name = rest.partition(":")
-    if not gen_text.isdigit():
-        raise ShowError(f"expected RUNDIR@GEN or RUNDIR@GEN:NAME with GEN a generation "
-                       f"number, found '@{rest}'", spec)
-    if colon and not name:
-        raise ShowError("empty individual name after ':'", spec)
-    return RunSpec(base, int(gen_text), name if colon else None)
-
-
-def resolve_spec(rs: RunSpec) -> tuple[A.Module, A.Creature, A.Controller | A.Sequence, float]:
-    """(module, creature, controller, recorded fitness) for a run spec; the module
-    holds both the creature and the controller, already type-checked."""
-    from gpdsl.evolution.rundir import best_of, load_generation, read_run
-
-    run = read_run(Path(rs.rundir))
-    if rs.generation is None and rs.name is None:
-        module, member = best_of(rs.rundir)
-    elif rs.name is None:
-        module, member = best_of(rs.rundir, rs.generation)
-    else:
-        assert rs.generation is not None
-        module, members = load_generation(rs.rundir, rs.generation)
-        found = [m for m in members if m.name == rs.name]
-        if not found:
-            some = ", ".join(m.name for m in members[:3])
-            raise ShowError(f"no individual '{rs.name}' in generation {rs.generation} "
-                           f"(it has {len(members)}: {some}{', ...' if len(members) > 3 else ''})",
-                           str(rs))
-        member = found[0]
-    creature = module.creature(member.genotype.creature) or module.creature(run["creature"])
-    if creature is None:
-        raise ShowError(f"no creature '{member.genotype.creature}' for {member.name}",
-                       str(rs))
-    return module, creature, member.genotype, member.fitness
-
-
-def run_seconds(rundir: str) -> float | None:
-    """The evaluation time the run used (None: the creature's own duration)."""
-    from gpdsl.evolution.rundir import read_run
-
-    value = read_run(Path(rundir)).get("options", {}).get("seconds")
-    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) \
-        else None
 
 
 _KEYS = ("generation", "best", "mean", "std", "min", "best_name", "best_size", "mean_size")

@@ -1,0 +1,216 @@
+"""SPECs: how every command names one controller (``run``, ``play``, ``diff``,
+``report`` and ``evolve --seed-controller`` alike).
+
+A SPEC is one of
+
+* ``FILE`` — the file's only controller (or sequence);
+* ``FILE:NAME`` — the controller or sequence ``NAME`` of ``FILE``;
+* ``RUNDIR`` — a run's best controller so far (``best.gp``);
+* ``RUNDIR@GEN`` — the best individual of generation ``GEN``;
+* ``RUNDIR@GEN:NAME`` — the individual ``NAME`` of generation ``GEN``.
+
+A path is a run directory when it is a directory with a ``run.json``.
+:func:`resolve` turns any SPEC into a :class:`Target`; a name that resolves to
+nothing is reported at the text the user typed, with the names that exist (and
+the closest one). It lives in the evolution stage because a SPEC may name a run
+directory (read through :mod:`gpdsl.evolution.rundir`: strict JSON, gpdsl source
+parsed with :func:`gpdsl.parse`, nothing eval'ed), and ``evolve`` takes SPECs too.
+"""
+
+from __future__ import annotations
+
+import difflib
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from gpdsl.errors import DslError
+from gpdsl.syntax import ast as A
+
+__all__ = ["PathError", "RunSpec", "Target", "resolve", "split_spec", "resolve_spec",
+           "run_seconds", "SPEC_HELP"]
+
+#: One sentence for every command's --help.
+SPEC_HELP = ("SPEC is FILE (its only controller), FILE:NAME, a run directory RUNDIR (its "
+             "best), RUNDIR@GEN (the best of generation GEN) or RUNDIR@GEN:NAME")
+
+
+class PathError(DslError):
+    """A mistake about a file or a directory as a whole (no line to point at):
+    rendered ``PATH: error: MESSAGE`` rather than with a ``:0:0`` location."""
+
+
+@dataclass(frozen=True, slots=True)
+class RunSpec:
+    rundir: str
+    generation: int | None = None
+    name: str | None = None
+
+    def __str__(self) -> str:
+        out = self.rundir
+        if self.generation is not None:
+            out += f"@{self.generation}"
+        if self.name is not None:
+            out += f":{self.name}"
+        return out
+
+
+def _is_run(path: str) -> bool:
+    return os.path.isdir(path) and os.path.isfile(os.path.join(path, "run.json"))
+
+
+def split_spec(spec: str) -> RunSpec | None:
+    """The run spec ``spec`` stands for, or None when it names no run directory."""
+    if _is_run(spec):
+        return RunSpec(spec)
+    base, at, rest = spec.rpartition("@")
+    if not at or not _is_run(base):
+        if os.path.isdir(spec):
+            raise PathError("not a gpdsl run directory (it has no run.json)", spec)
+        return None
+    gen_text, colon, name = rest.partition(":")
+    if not gen_text.isdigit():
+        raise PathError(f"expected RUNDIR@GEN or RUNDIR@GEN:NAME with GEN a generation "
+                       f"number, found '@{rest}'", spec)
+    if colon and not name:
+        raise PathError("empty individual name after ':'", spec)
+    return RunSpec(base, int(gen_text), name if colon else None)
+
+
+def resolve_spec(rs: RunSpec) -> tuple[A.Module, A.Creature, A.Controller | A.Sequence, float]:
+    """(module, creature, controller, recorded fitness) for a run spec; the module
+    holds both the creature and the controller, already type-checked."""
+    from gpdsl.evolution.rundir import best_of, load_generation, read_run
+
+    run = read_run(Path(rs.rundir))
+    if rs.generation is None and rs.name is None:
+        module, member = best_of(rs.rundir)
+    elif rs.name is None:
+        module, member = best_of(rs.rundir, rs.generation)
+    else:
+        assert rs.generation is not None
+        module, members = load_generation(rs.rundir, rs.generation)
+        found = [m for m in members if m.name == rs.name]
+        if not found:
+            some = ", ".join(m.name for m in members[:3])
+            raise PathError(f"no individual '{rs.name}' in generation {rs.generation} "
+                           f"(it has {len(members)}: {some}{', ...' if len(members) > 3 else ''})",
+                           str(rs))
+        member = found[0]
+    creature = module.creature(member.genotype.creature) or module.creature(run["creature"])
+    if creature is None:
+        raise PathError(f"no creature '{member.genotype.creature}' for {member.name}",
+                       str(rs))
+    return module, creature, member.genotype, member.fitness
+
+
+@dataclass(frozen=True, slots=True)
+class Target:
+    """What a SPEC names: a checked controller with its creature."""
+
+    spec: str  # as the user typed it
+    module: A.Module  # holds both the creature and the controller
+    creature: A.Creature
+    controller: A.Controller | A.Sequence
+    path: str  # the FILE, or the run directory
+    run: RunSpec | None = None
+    fitness: float | None = None  # as recorded in the run directory
+
+    @property
+    def kind(self) -> str:
+        return "sequence" if isinstance(self.controller, A.Sequence) else "controller"
+
+    @property
+    def seconds(self) -> float | None:
+        """The evaluation time of the run it came from (None: the creature's)."""
+        return run_seconds(self.run.rundir) if self.run is not None else None
+
+    def __str__(self) -> str:
+        return self.spec
+
+
+def _listing(decls: Any) -> str:
+    return ", ".join(f"'{d.name}'" for d in decls) or "none"
+
+
+def _unknown(name: str, kind: str, candidates: Any, where: str, typed: str) -> PathError:
+    names = [d.name for d in candidates]
+    close = difflib.get_close_matches(name, names, n=1)
+    hint = f"; did you mean '{close[0]}'?" if close else ""
+    return PathError(f"no {kind} '{name}' in {where}{hint} ({kind}s there: "
+                     f"{_listing(candidates)})", typed)
+
+
+def resolve(spec: str, *, controller: str | None = None, creature: str | None = None
+            ) -> Target:
+    """The controller a SPEC names. ``controller`` (``--controller NAME``) names it
+    inside a FILE or a generation when the SPEC does not; ``creature``
+    (``--creature NAME``) picks among a FILE's controllers and must agree with the
+    controller's own creature. Raises a located :class:`~gpdsl.errors.DslError`."""
+    run = split_spec(spec)
+    if run is not None:
+        if controller is not None:
+            if run.name is not None:
+                raise PathError("this names an individual already; drop --controller", spec)
+            if run.generation is None:
+                raise PathError("--controller with a run directory needs a generation: "
+                                "RUNDIR@GEN --controller NAME (or RUNDIR@GEN:NAME)", spec)
+            run = RunSpec(run.rundir, run.generation, controller)
+        module, body, decl, fitness = resolve_spec(run)
+        if creature is not None and creature != body.name:
+            raise PathError(f"this run is for creature '{body.name}', not '{creature}'",
+                            spec)
+        return Target(spec, module, body, decl, run.rundir, run, fitness)
+    from gpdsl.syntax.parser import load
+    from gpdsl.types import check
+
+    path, name, typed = spec, controller, f"--controller {controller}"
+    if not os.path.exists(spec) and ":" in spec:
+        path, _, name = spec.rpartition(":")
+        typed = spec
+        if not name:
+            raise PathError("empty controller name after ':'", spec)
+        if controller is not None and controller != name:
+            raise PathError(f"the controller is named twice ('{name}' here, '{controller}' "
+                            "by --controller)", spec)
+    if os.path.isdir(path):
+        raise PathError("not a gpdsl run directory (it has no run.json)", path)
+    module = check(load(path))
+    ctls = module.controllers
+    if creature is not None:
+        body = module.creature(creature)
+        if body is None:
+            raise _unknown(creature, "creature", module.creatures, path,
+                           f"--creature {creature}")
+        ctls = tuple(c for c in ctls if c.creature == creature)
+    if name is None:
+        if len(ctls) != 1:
+            what = f" for '{creature}'" if creature is not None else ""
+            raise PathError(f"{len(ctls)} controllers{what} to choose from "
+                            f"({_listing(ctls)}); name one as {path}:NAME", path)
+        decl = ctls[0]
+    else:
+        found = module.find(name)
+        if not isinstance(found, (A.Controller, A.Sequence)):
+            if isinstance(found, A.Creature):
+                raise PathError(f"'{name}' is a creature, not a controller; controllers "
+                                f"there: {_listing(module.controllers)}", typed)
+            raise _unknown(name, "controller", module.controllers, path, typed)
+        decl = found
+    body = module.creature(decl.creature)
+    if creature is not None and decl.creature != creature:
+        raise DslError.at(f"{'sequence' if isinstance(decl, A.Sequence) else 'controller'} "
+                          f"'{decl.name}' is written for creature '{decl.creature}', not "
+                          f"'{creature}'", decl.pos, module.filename, module.source)
+    assert body is not None  # the checker resolved the controller's creature
+    return Target(spec, module, body, decl, path)
+
+
+def run_seconds(rundir: str) -> float | None:
+    """The evaluation time the run used (None: the creature's own duration)."""
+    from gpdsl.evolution.rundir import read_run
+
+    value = read_run(Path(rundir)).get("options", {}).get("seconds")
+    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) \
+        else None

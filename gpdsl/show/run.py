@@ -1,0 +1,64 @@
+"""``gpdsl run``: play one controller on its creature and print the score.
+
+``gpdsl run SPEC [--controller NAME] [--creature NAME] [--seconds S] [--json]``
+
+SPEC is what every command takes (:mod:`gpdsl.show.runspec`): a FILE with one
+controller, ``FILE:NAME``, a run directory or one of its generations. It lives in
+the show stage, beside ``play``, because a SPEC may name a run directory. The
+text read-out rounds to 0.1 cm (as the player and the GIF do); ``--json`` keeps
+every digit. pymunk is imported only when the command runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from gpdsl.console import cm, seconds_arg
+
+__all__ = ["register"]
+
+
+def register(subparsers: Any) -> None:
+    from gpdsl.show.runspec import SPEC_HELP
+
+    p = subparsers.add_parser(
+        "run", help="simulate a controller on its creature and print the distance walked",
+        description=f"Simulate a controller on its creature and print the distance its "
+                    f"centre of mass moved (the fitness). {SPEC_HELP}.")
+    p.add_argument("spec", metavar="SPEC")
+    p.add_argument("--controller", metavar="NAME",
+                   help="a controller or sequence of FILE, or an individual of RUNDIR@GEN "
+                        "(the same as SPEC:NAME)")
+    p.add_argument("--creature", metavar="NAME",
+                   help="the creature to play it on (default: the one it is written for)")
+    p.add_argument("--seconds", type=seconds_arg, default=None, metavar="S",
+                   help="simulated time (default: the run's, else the creature's duration, "
+                        "10 s)")
+    p.add_argument("--json", action="store_true",
+                   help="print the result as JSON, every digit kept")
+    p.set_defaults(func=_cmd_run)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from gpdsl.show.runspec import resolve
+    from gpdsl.world.build import build
+    from gpdsl.world.simulate import evaluate
+
+    target = resolve(args.spec, controller=args.controller, creature=args.creature)
+    seconds = args.seconds if args.seconds is not None else target.seconds
+    # One evaluation: check the physics after every step, not four times a second.
+    result = evaluate(target.creature, target.controller, seconds, strict=True)
+    for note in build(target.creature).notes:
+        print(f"{target.path}: note: {note}", file=sys.stderr)
+    if args.json:
+        print(result.to_json())
+        return 0
+    print(f"{target.creature.name} / {target.controller.name}")
+    print(f"fitness: {cm(result.fitness)} cm (the centre of mass's move along +x)")
+    print(f"distance: {cm(result.distance)} cm in {result.seconds:g} s")
+    print(f"exploded: {'yes' if result.exploded else 'no'}")
+    if result.invalid is not None:
+        print(f"invalid: {result.invalid}: {result.why}")
+    return 0
