@@ -1,6 +1,8 @@
 """The README says what the tool does: its demo commands run as written and give
-the numbers it quotes, its options table is `gpdsl evolve --help`'s, and its
-experiment file is the one `gpdsl experiment --help` shows."""
+the numbers it quotes, every command's options table is that command's
+``--help``, every ``gp`` program in it checks, every ``gpdsl ...`` command in its
+shell blocks parses and the cheap ones run, and its experiment file is the one
+``gpdsl experiment --help`` shows."""
 
 from __future__ import annotations
 
@@ -17,6 +19,7 @@ from gpdsl.cli import build_parser, main
 from gpdsl.experiment.spec import EXAMPLE
 from gpdsl.syntax.parser import load
 from gpdsl.types import check
+from tests.test_lint import INCHWORM
 
 ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text(encoding="utf-8")
@@ -79,8 +82,8 @@ def test_the_demo_walks_from_the_defaults_for_seeds_0_1_2(demo_folder: Path,
     monkeypatch.chdir(demo_folder)
     evolve, play = _demo_commands()[:2]
     assert evolve[0] == "evolve" and play[0] == "play"
-    # The demo uses the defaults: nothing but the creature, genome and seed.
-    assert [w for w in evolve if w.startswith("--")] == ["--creature", "--genome", "--seed"]
+    # The demo uses the defaults: nothing but the genome and the seed.
+    assert [w for w in evolve if w.startswith("--")] == ["--genome", "--seed"]
     genome = evolve[evolve.index("--genome") + 1]
     for seed, quoted in zip((0, 1, 2), _quoted(genome)):
         argv = evolve[:evolve.index("--seed") + 1] + [str(seed)]
@@ -90,8 +93,12 @@ def test_the_demo_walks_from_the_defaults_for_seeds_0_1_2(demo_folder: Path,
         assert distance == pytest.approx(quoted, abs=0.05)
     capsys.readouterr()
     assert main(play) == 0
-    assert "wrote walker.gif" in capsys.readouterr().out
-    assert (demo_folder / "walker.html").is_file() and (demo_folder / "walker.gif").is_file()
+    out = capsys.readouterr().out
+    # Beside the run directory, as the README's comment says, not in the folder.
+    written = re.search(r"# writes (\S+)\.html and \.gif", _section("Set up and run")).group(1)
+    assert f"wrote {written}.gif" in out and f"wrote {written}.html" in out
+    assert (demo_folder / f"{written}.html").is_file()
+    assert not list(demo_folder.glob("*.gif"))
 
 
 def test_the_other_genome_gives_what_the_readme_quotes(demo_folder: Path,
@@ -123,11 +130,28 @@ def test_the_seed_controller_example_runs_as_quoted(demo_folder: Path, monkeypat
     check(load(str(demo_folder / "seeded" / "best.gp")))
 
 
-def test_every_evolve_option_is_in_the_readme_table_and_back() -> None:
-    table = _section("Evolution")
-    rows = [line for line in table.splitlines() if line.startswith("| `-")]
+def _table_after(heading: str) -> list[str]:
+    """The option rows of the table under the README heading ``heading``."""
+    start = README.index(heading + "\n")
+    end = README.find("\n#", start + 1)
+    rows = README[start:end].splitlines()
+    return [r for r in rows if r.startswith("| `-")]
+
+
+def _subcommands() -> dict[str, argparse.ArgumentParser]:
+    sub = next(a for a in build_parser()._actions
+               if isinstance(a, argparse._SubParsersAction))
+    return dict(sub.choices)
+
+
+@pytest.mark.parametrize("name", sorted(_subcommands()))
+def test_every_option_of_every_command_is_in_its_readme_table_and_back(name: str) -> None:
+    headings = re.findall(rf"^### `gpdsl {name}\b[^`]*`$", README, flags=re.M)
+    assert len(headings) == 1, f"the README needs one '### `gpdsl {name} ...`' table"
+    rows = _table_after(headings[0])
+    # Flags are spelled in the first column, both forms of a switch included.
     documented = {f for row in rows for f in re.findall(r"`(--[a-z-]+)", row.split("|")[1])}
-    assert documented == _flags(_subparser("evolve"))
+    assert documented == _flags(_subcommands()[name])
 
 
 def test_every_experiment_option_is_in_the_readme() -> None:
@@ -145,3 +169,92 @@ def test_every_subcommand_is_in_the_command_line_section() -> None:
     sub = next(a for a in build_parser()._actions
                if isinstance(a, argparse._SubParsersAction))
     assert listed == set(sub.choices)
+
+
+def test_every_gp_program_in_the_readme_checks_without_warnings() -> None:
+    from gpdsl.lint import warnings
+
+    blocks = _blocks(README, "gp")
+    assert blocks, "the README's programs are in ```gp blocks"
+    for i, block in enumerate(blocks):
+        module = check(gpdsl_parse(block, f"README gp block {i + 1}"))
+        assert warnings(module) == []
+
+
+def gpdsl_parse(text: str, name: str):
+    from gpdsl.syntax.parser import parse
+
+    return parse(text, filename=name)
+
+
+def _language_example() -> str:
+    return _blocks(_section("The language"), "gp")[0]
+
+
+def test_the_language_example_walks_as_quoted(tmp_path: Path, monkeypatch, capsys) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "inchworm.gp").write_text(_language_example())
+    text = " ".join(_section("The language").split())
+    quoted = re.findall(r"`gpdsl run (inchworm\.gp:\w+)` (?:walks )?([\d,.]+) cm", text)
+    assert len(quoted) == 2
+    for spec, distance in quoted:
+        assert main(["run", spec]) == 0
+        out = capsys.readouterr().out
+        assert f"distance: {distance} cm in 10 s" in out
+        assert float(distance.replace(",", "")) >= 20.0
+
+
+#: The README's first example before issue 10: it checks, and cannot move.
+FLAT = INCHWORM.replace("inchworm", "flat")
+
+
+def test_the_quoted_warning_is_what_check_prints(tmp_path: Path, monkeypatch, capsys) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "flat.gp").write_text(FLAT)
+    assert main(["check", "flat.gp"]) == 0
+    out, err = capsys.readouterr()
+    quoted = next(b for b in _blocks(_section("The language"), "text") if "warning:" in b)
+    for line in quoted.splitlines():
+        assert line in err.splitlines()
+    summary = re.search(r"\(`(\d file\(s\) ok, \d warnings)`\)",
+                        " ".join(_section("The language").split())).group(1)
+    assert summary in out
+
+
+def _shell_commands() -> list[tuple[str, list[str]]]:
+    """Every `gpdsl ...` command of the README's sh blocks, with its section."""
+    out = []
+    for title in re.findall(r"^## (.+)$", README, flags=re.M):
+        for block in _blocks(_section(title), "sh"):
+            for line in block.splitlines():
+                for part in line.split("#")[0].split("&&"):
+                    words = shlex.split(part)
+                    if words and words[0] == "gpdsl":
+                        out.append((title, words[1:]))
+    return out
+
+
+def test_every_readme_command_parses() -> None:
+    commands = _shell_commands()
+    assert len(commands) >= 3
+    for _, words in commands:
+        try:
+            build_parser().parse_args(words)
+        except SystemExit as exc:  # argparse's way of refusing a command line
+            pytest.fail(f"`gpdsl {' '.join(words)}` does not parse ({exc.code})")
+
+
+def test_the_cheap_readme_commands_run(demo_folder: Path, monkeypatch, capsys) -> None:
+    """Every shell command but evolve and experiment (the demo tests run those)
+    runs in the demo's folder, after the demo's runs."""
+    monkeypatch.chdir(demo_folder)
+    if not (demo_folder / "runs" / "walker-sequence-seed0").exists():
+        assert main(_demo_commands()[0] + ["-q"]) == 0
+    ran = 0
+    for _, words in _shell_commands():
+        if words[0] in ("evolve", "experiment"):
+            continue
+        assert main(words) in (0, 1) if words[0] == "diff" else main(words) == 0, words
+        ran += 1
+    assert ran >= 1
+    capsys.readouterr()
