@@ -98,12 +98,12 @@ def _check_player(driver: Any, shot: Path) -> None:
     assert first[2] > 100 and first[3] > 50
     assert first[1] > 5, "the canvas is blank or a single colour"
     readout = driver.find_element(By.ID, "gp-readout").text
-    assert readout.startswith("t = 0.000 s") and f"frame 0 / {frames - 1}" in readout
+    assert readout.startswith("t = 0.000 s") and f"frame 1 / {frames}" in readout  # as `gpdsl play` counts them
     # Drive the scrubber itself, as a person would: focus it and press End.
     scrub = driver.find_element(By.ID, "gp-scrub")
     scrub.send_keys(Keys.END)
     assert driver.execute_script("return window.gpdslPlayer.frame()") == frames - 1
-    assert f"frame {frames - 1} / {frames - 1}" in driver.find_element(By.ID, "gp-readout").text
+    assert f"frame {frames} / {frames}" in driver.find_element(By.ID, "gp-readout").text
     last = driver.execute_script(_PIXELS)
     assert last[0] != first[0], "the scrubber did not change the drawn frame"
     scrub.send_keys(Keys.HOME)

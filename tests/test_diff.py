@@ -95,7 +95,7 @@ def test_simplified_by_default_as_written_on_request(tmp_path: Path, capsys) -> 
     assert "comparing tree controllers for c, as written\n" in out
     assert "    s = [-angle(j) * 1.0-]{+angle(j)+}\n" in out
     assert main(["diff", "--no-simplify", "--stat", f"{path}:one", f"{path}:two"]) == 1
-    assert "total distance 8 (2 of 3 components changed)" in capsys.readouterr().out
+    assert "total edit distance 8 nodes (2 of 3 components changed)" in capsys.readouterr().out
 
 
 def test_swapped_branches_and_operands_are_moves() -> None:

@@ -316,3 +316,10 @@ def test_the_command_prints_the_results_and_summary_only_runs_nothing(grid, caps
                  "--summary-only"]) == 0
     out = capsys.readouterr().out
     assert "walker" in out and "tree" in out and "summary.html" in out
+
+
+def test_a_median_that_some_runs_reached_is_not_called_never() -> None:
+    from gpdsl.experiment.summary import _unreached
+
+    assert _unreached({"successes": 0}) == "never"
+    assert _unreached({"successes": 1}) == "not reached by half the runs"

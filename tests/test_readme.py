@@ -258,3 +258,51 @@ def test_the_cheap_readme_commands_run(demo_folder: Path, monkeypatch, capsys) -
         ran += 1
     assert ran >= 1
     capsys.readouterr()
+
+
+def test_the_readme_python_blocks_run(tmp_path: Path) -> None:
+    """Each ```python block runs as a script from the repository root; a block
+    that defines Hypothesis tests has them called too."""
+    import subprocess
+    import sys
+
+    blocks = _blocks(README, "python")
+    assert blocks
+    for i, block in enumerate(blocks):
+        script = tmp_path / f"block{i}.py"
+        calls = "".join(f"\n{name}()\n" for name in re.findall(r"^def (test_\w+)\(", block,
+                                                              flags=re.M))
+        script.write_text(block + calls, encoding="utf-8")
+        proc = subprocess.run([sys.executable, str(script)], cwd=ROOT, capture_output=True,
+                              text=True, timeout=300)
+        assert proc.returncode == 0, f"README python block {i + 1}:\n{proc.stderr}"
+
+
+def test_the_quoted_diagnostic_is_what_check_prints(tmp_path: Path, monkeypatch,
+                                                   capsys) -> None:
+    text = (ROOT / "creatures" / "walker.gp").read_text(encoding="utf-8")
+    line = "    fl = if angle(fl_hip) < -90.0 then 2.0 else -2.0"
+    assert text.count(line) == 1, "the README's diagnostic names this line of the trot"
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "walker.gp").write_text(text.replace(line, line.replace("fl_hip",
+                                                                        "front_left")))
+    assert main(["check", "walker.gp"]) == 1
+    err = capsys.readouterr().err
+    quoted = next(b for b in _blocks(_section("Command line"), "text") if "error:" in b)
+    assert err == quoted
+
+
+def test_the_readme_gif_is_what_the_quoted_command_draws(demo_folder: Path, monkeypatch,
+                                                         capsys) -> None:
+    """docs/walker.gif is regenerated whenever the drawing changes."""
+    monkeypatch.chdir(demo_folder)
+    if not (demo_folder / "runs" / "walker-sequence-seed0").exists():
+        assert main(_demo_commands()[0] + ["-q"]) == 0
+    text = " ".join(_section("Set up and run").split())
+    quoted = re.search(r"then `gpdsl (play runs/walker-sequence-seed0 --out docs/walker\.gif"
+                       r"[^`]*)`", text).group(1)
+    (demo_folder / "docs").mkdir(exist_ok=True)
+    assert main(shlex.split(quoted)) == 0
+    capsys.readouterr()
+    assert (demo_folder / "docs/walker.gif").read_bytes() == \
+        (ROOT / "docs/walker.gif").read_bytes()

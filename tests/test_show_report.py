@@ -63,7 +63,7 @@ def test_report_of_a_tree_run(tree_run: Path, tmp_path: Path, capsys) -> None:
     assert gens[-1]["best_name"] in page and gens[-2]["best_name"] in page
     diff = page[page.index('class="gp-diff"'):page.index('id="gp-program"')]
     assert "<del>" in diff and "<ins>" in diff
-    assert re.search(r"<h3>fl <small>\(1 update; distance 1\)", diff)
+    assert re.search(r"<h3>fl <small>\(1 update; edit distance 1\)", diff)
     sc = embedded_scene(page)
     assert sc["controller"] == "best" and sc["creature"] == "walker"
     assert len(sc["frames"]["t"]) == 61  # the run's own 1 s, not the default 10 s
@@ -118,7 +118,7 @@ def test_play_and_diff_take_run_specs(tree_run: Path, tmp_path: Path, capsys) ->
     assert main(["diff", f"{tree_run}@0", f"{tree_run}@0"]) == 0
     assert capsys.readouterr().out == ""
     assert main(["diff", f"{tree_run}@1", str(tree_run), "--stat"]) == 1
-    assert "total distance" in capsys.readouterr().out
+    assert "total edit distance" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize(("spec", "message"), [

@@ -84,6 +84,8 @@ def resolve_spec(rs: RunSpec) -> tuple[A.Module, A.Creature, A.Controller | A.Se
     from gpdsl.evolution.rundir import best_of, load_generation, read_run
 
     run = read_run(Path(rs.rundir))
+    if rs.generation is not None:
+        _has_generation(rs)
     if rs.generation is None and rs.name is None:
         module, member = best_of(rs.rundir)
     elif rs.name is None:
@@ -93,10 +95,10 @@ def resolve_spec(rs: RunSpec) -> tuple[A.Module, A.Creature, A.Controller | A.Se
         module, members = load_generation(rs.rundir, rs.generation)
         found = [m for m in members if m.name == rs.name]
         if not found:
-            some = ", ".join(m.name for m in members[:3])
-            raise PathError(f"no individual '{rs.name}' in generation {rs.generation} "
-                           f"(it has {len(members)}: {some}{', ...' if len(members) > 3 else ''})",
-                           str(rs))
+            close = difflib.get_close_matches(rs.name, [m.name for m in members], n=1)
+            hint = f"; did you mean '{close[0]}'?" if close else ""
+            raise PathError(f"no individual '{rs.name}' in generation {rs.generation}{hint} "
+                            f"(it has {len(members)}: {_listing(members)})", str(rs))
         member = found[0]
     creature = module.creature(member.genotype.creature) or module.creature(run["creature"])
     if creature is None:
@@ -130,8 +132,27 @@ class Target:
         return self.spec
 
 
-def _listing(decls: Any) -> str:
-    return ", ".join(f"'{d.name}'" for d in decls) or "none"
+def _listing(decls: Any, most: int = 6) -> str:
+    """Names for a message: the first few, then how many more."""
+    names = [f"'{d.name}'" for d in decls]
+    if len(names) > most:
+        return ", ".join(names[:most - 1]) + f", ... ({len(names) - most + 1} more)"
+    return ", ".join(names) or "none"
+
+
+def _has_generation(rs: RunSpec) -> None:
+    """A clear error, at the SPEC, for a generation the run does not have."""
+    from gpdsl.evolution.rundir import population_path
+
+    assert rs.generation is not None
+    if population_path(Path(rs.rundir), rs.generation).is_file():
+        return
+    folder = Path(rs.rundir) / "population"
+    done = sorted(int(p.stem[4:]) for p in folder.glob("gen-*.gp") if p.stem[4:].isdigit())
+    have = ("no finished generation yet" if not done else
+            f"it has generation {done[0]}" if len(done) == 1 else
+            f"it has generations {done[0]}–{done[-1]}")
+    raise PathError(f"no generation {rs.generation} in {rs.rundir} ({have})", str(rs))
 
 
 def _unknown(name: str, kind: str, candidates: Any, where: str, typed: str) -> PathError:
@@ -187,8 +208,17 @@ def resolve(spec: str, *, controller: str | None = None, creature: str | None = 
     if name is None:
         if len(ctls) != 1:
             what = f" for '{creature}'" if creature is not None else ""
+            hint = f"{path}:NAME"
+            from gpdsl.evolution.rundir import is_run
+
+            # A population file of a run: its individuals are best named through
+            # the run directory, as RUNDIR@GEN:NAME (or RUNDIR@GEN for the best).
+            pop = Path(path).parent
+            if pop.name == "population" and is_run(pop.parent) and \
+                    Path(path).stem[4:].isdigit():
+                hint += f", or use {pop.parent}@{int(Path(path).stem[4:])}[:NAME]"
             raise PathError(f"{len(ctls)} controllers{what} to choose from "
-                            f"({_listing(ctls)}); name one as {path}:NAME", path)
+                            f"({_listing(ctls)}); name one as {hint}", path)
         decl = ctls[0]
     else:
         found = module.find(name)

@@ -9,7 +9,8 @@ and creature:
 * the success rate: runs whose best reached the creature's threshold;
 * the median evaluations (simulations actually run, cache hits not counted)
   and wall time to reach the threshold, counting a run that never did as
-  "never" (so the median is "never" when half the runs failed);
+  never (so the median is "not reached by half the runs" when half or more
+  failed, and "never" when all did);
 * how many runs' bests fail the independent physics audit
   (:mod:`gpdsl.world.audit`), replayed from ``best.gp``;
 
@@ -204,6 +205,12 @@ def _p(v: float | None) -> str:
     return f"{v:.2g}" if v >= 0.001 else "<0.001"
 
 
+def _unreached(c: dict[str, Any]) -> str:
+    """A median that failed runs make infinite: "never" only when no run got
+    there; otherwise say that too few did, so 1/2 beside "never" is no riddle."""
+    return "never" if not c["successes"] else "not reached by half the runs"
+
+
 def _rows(summary: dict[str, Any], creature: str) -> list[list[str]]:
     rows = []
     for c in summary["results"]:
@@ -216,9 +223,9 @@ def _rows(summary: dict[str, Any], creature: str) -> list[list[str]]:
                      f"{_n(b['min'])} – {_n(b['max'])}",
                      f"{c['successes']}/{b['n']}",
                      _n(c["evaluations_to_threshold"], 0) if c["evaluations_to_threshold"]
-                     is not None else "never",
+                     is not None else _unreached(c),
                      f"{_n(c['seconds_to_threshold'], 0)} s" if c["seconds_to_threshold"]
-                     is not None else "never",
+                     is not None else _unreached(c),
                      str(c["invalid_bests"])])
     return rows
 

@@ -283,7 +283,7 @@ PLAYER_JS = r"""
     draw(k);
     scrub.value = String(k);
     var d = F.com[k][0] - S.start;
-    readout.textContent = "t = " + F.t[k].toFixed(3) + " s  frame " + k + " / " + (N - 1) +
+    readout.textContent = "t = " + F.t[k].toFixed(3) + " s  frame " + (k + 1) + " / " + N +
       "  distance " + cm(d);
     var states = F.states[k];
     for (var i = 0; i < chips.length; i++) {

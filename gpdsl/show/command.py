@@ -130,9 +130,7 @@ def _cmd_play(args: argparse.Namespace) -> int:
         raise ShowError("--no-html and --no-gif together leave nothing to write", args.spec)
     creature, ctl, seconds, default = _play_target(args)
     stem = _out_stem(args.out, default)
-    folder = os.path.dirname(os.path.abspath(stem))
-    if not os.path.isdir(folder):
-        raise ShowError("no such directory for --out", folder)
+    _need_folder(stem)
     result = evaluate(creature, ctl, seconds, trajectory=True)
     assert result.trajectory is not None
     sc = scene(result.trajectory, creature, fitness=result.fitness, distance=result.distance,
@@ -175,9 +173,17 @@ def _cmd_report(args: argparse.Namespace) -> int:
         target = resolve(args.spec)
         out = args.out or f"{target.creature.name}-{target.controller.name}-report.html"
         text = program_report(target, seconds=args.seconds)
+    _need_folder(out)
     write_text(out, text)
     print(f"wrote {out}")
     return 0
+
+
+def _need_folder(path: str) -> None:
+    """``--out`` into a folder that does not exist: one message for play and report."""
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise ShowError("no such directory for --out", folder)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -239,7 +245,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("new", metavar="B")
     shown = p.add_mutually_exclusive_group()
     shown.add_argument("--stat", action="store_true",
-                       help="edit counts and distance per component")
+                       help="edit counts and edit distance (nodes touched) per "
+                            "component")
     shown.add_argument("--script", action="store_true",
                        help="the edit script (update, move, delete, insert, replace by "
                             "AST path) instead of the marked program")

@@ -363,7 +363,7 @@ def render_script(d: ControllerDiff) -> str:
 
 
 def render_stat(d: ControllerDiff) -> str:
-    """Edit counts and distance per component."""
+    """Edit counts and tree edit distance (nodes touched) per component."""
     if d.identical:
         return ""
     lines = _head(d, False)
@@ -371,9 +371,9 @@ def render_stat(d: ControllerDiff) -> str:
     width = max((len(c.name) for c in changed), default=0)
     for c in changed:
         counts = " ".join(f"{k}={n}" for k, n in sorted(c.counts().items()))
-        lines.append(f"  {c.name:<{width}}  distance {c.distance:>4}  {counts}")
+        lines.append(f"  {c.name:<{width}}  edits {c.distance:>4}  {counts}")
     total = sum(c.distance for c in changed)
-    lines.append(f"  total distance {total}"
+    lines.append(f"  total edit distance {total} nodes"
                  + (f" ({len(changed)} of {len(d.components)} components changed)"
                     if d.kind == "tree" else ""))
     return "\n".join(lines) + "\n"

@@ -114,7 +114,7 @@ def diff_html(old: A.Controller | A.Sequence, new: A.Controller | A.Sequence) ->
             assert d.table is not None
             old_text, old_marks, new_text, new_marks = sequence_marks(d.table, c.old, c.new)
             o, n = paint(old_text, old_marks, _html), paint(new_text, new_marks, _html)
-        rows.append(f"<h3>{_esc(c.name)} <small>({_esc(counts)}; distance {c.distance})"
+        rows.append(f"<h3>{_esc(c.name)} <small>({_esc(counts)}; edit distance {c.distance})"
                     f"</small></h3>\n<pre><span class=\"gp-side-old\">- {o}</span>\n"
                     f"<span class=\"gp-side-new\">+ {n}</span></pre>")
     rows.append(f"<details><summary>edit script</summary><pre>{_esc(render_script(d))}"
@@ -233,8 +233,12 @@ def _previous(rundir: str, gens: list[dict[str, Any]],
     intro = (f"<p>{_esc(str(prev_row['best_name']))} (generation {prev_row['generation']}, "
              f"fitness {display_cm(prev_row['best'])}) &rarr; "
              f"{_esc(str(cur_row['best_name']))} (generation {cur_row['generation']}, "
-             f"fitness {display_cm(cur_row['best'])}), both simplified:</p>")
+             f"fitness {display_cm(cur_row['best'])}), {_how(cur)}:</p>")
     return intro + diff_html(prev_s, cur_s)
+
+
+def _how(decl: A.Controller | A.Sequence) -> str:
+    return "op-code by op-code" if isinstance(decl, A.Sequence) else "both simplified"
 
 
 def _before(rundir: str, generation: int, decl: A.Controller | A.Sequence) -> str:
@@ -248,7 +252,7 @@ def _before(rundir: str, generation: int, decl: A.Controller | A.Sequence) -> st
     except DslError as err:
         return f"<p>Generation {generation - 1} cannot be read: {_esc(err.message)}</p>"
     intro = (f"<p>{_esc(prev.name)} (the best of generation {generation - 1}, fitness "
-             f"{display_cm(fitness)}) &rarr; {_esc(decl.name)}, both simplified:</p>")
+             f"{display_cm(fitness)}) &rarr; {_esc(decl.name)}, {_how(decl)}:</p>")
     return intro + diff_html(_simplified(prev), _simplified(decl))
 
 
