@@ -13,12 +13,21 @@ of workers, and the run directory is byte-identical except ``timing.jsonl``.
 **Checkpoints.** After every generation the engine writes, in this order, the
 population, its lineage, ``generations.jsonl``, ``timing.jsonl``, ``best.gp``
 (when it improved) and last ``checkpoint.json``: generation number, the
-generator's ``bit_generator.state`` (a JSON dict; never a pickle) and the best
-so far. Each file is replaced atomically, so whenever a run is killed the
-checkpoint names a generation whose files are complete; :func:`resume` reloads
-that population from its source text, restores the generator and redoes the
+generator's ``bit_generator.state`` (a JSON dict; never a pickle), the best so
+far and the manifest of every file it vouches for, with its size and SHA-256
+(:mod:`gpdsl.evolution.manifest`). Each file is replaced atomically and its
+folder flushed to disk, so whenever a run is killed (or the power goes) the
+checkpoint names a generation whose files are complete; :func:`resume` checks
+every file against the manifest before it writes anything, reloads that
+population from its source text, restores the generator and redoes the
 unfinished generation, which rewrites every file it had touched with the same
 bytes. The resumed run therefore ends byte-identical to an uninterrupted one.
+A file damaged since its checkpoint is an error naming it; :func:`repair
+<gpdsl.evolution.repair.repair>` recomputes it from the run's seed.
+
+**One writer.** A process that writes a run directory holds its lock
+(:mod:`gpdsl.evolution.lock`) from the moment the directory is being created, or
+from the start of a resume, to its end; a second writer is refused.
 
 **Cache.** Identical genotypes are not simulated twice: results are remembered
 by a 128-bit BLAKE2b digest of the canonical source (``gpdsl.format`` of the
@@ -35,6 +44,7 @@ from __future__ import annotations
 import collections
 import concurrent.futures as cf
 import dataclasses
+import errno
 import hashlib
 import math
 import os
@@ -49,6 +59,8 @@ from typing import Any
 import numpy as np
 
 from gpdsl.errors import DslError
+from gpdsl.evolution import lock as L
+from gpdsl.evolution import manifest as M
 from gpdsl.evolution import rundir as R
 from gpdsl.evolution.breed import (
     Individual, Tally, elite_order, genotype_size, initial_population, next_generation,
@@ -57,10 +69,12 @@ from gpdsl.evolution.breed import (
 from gpdsl.evolution.executors import Evaluator, Result, open_evaluator
 from gpdsl.evolution.options import GENOMES, Options
 from gpdsl.evolution.progress import NullReporter, Reporter, RichReporter
+from gpdsl.files import fsync_dir
 from gpdsl.syntax import ast as A
 from gpdsl.syntax.printer import format
 
-__all__ = ["evolve", "resume", "RunResult", "CACHE_GENERATIONS", "default_out", "prepare"]
+__all__ = ["evolve", "resume", "finish_creation", "RunResult", "CACHE_GENERATIONS",
+           "default_out", "prepare"]
 
 #: Generations whose genotypes the evaluation cache remembers.
 CACHE_GENERATIONS = 2
@@ -233,29 +247,87 @@ def _check_out(out: Path) -> None:
                          str(out), 0, 0)
 
 
-def _create(out: Path, setup: _Setup, options: Options) -> None:
+def _create(out: Path, setup: _Setup, options: Options) -> L.RunLock:
     """Make the run directory with run.json and source.gp, all at once: built
-    under a temporary name next to it, then renamed into place."""
+    under a temporary name next to it, then renamed into place. Its lock is taken
+    in the temporary folder and moves with it: the caller holds it. The folders
+    of earlier attempts killed midway (``.gpdsl-tmp-NAME-*``) are removed."""
     from gpdsl import __version__
 
     out.parent.mkdir(parents=True, exist_ok=True)
+    L.clean_stale_folders(out)
     tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=R.TMP_PREFIX + out.name + "-"))
+    lock: L.RunLock | None = None
     try:
+        lock = L.lock_run(tmp, "gpdsl evolve", shown=out)
         os.chmod(tmp, R.DIR_MODE)
         run = {"format": R.FORMAT, "gpdsl": __version__, "source": setup.source_name,
                "creature": setup.creature.name, "genome": setup.genome,
                "options": options.to_json(),
                "seed_controllers": [s.name for s in setup.seeds]}
-        R.write_text(tmp / "run.json", R.dumps(run) + "\n")
-        R.write_text(tmp / "source.gp", setup.source_text)
-        if setup.foreign:
-            R.write_text(tmp / SEEDS_FILE, _seeds_text(setup))
         (tmp / "population").mkdir()
         (tmp / "lineage").mkdir()
-        os.rename(tmp, out)  # replaces an empty directory, fails on anything else
+        if setup.foreign:
+            R.write_text(tmp / SEEDS_FILE, _seeds_text(setup))
+        R.write_text(tmp / "source.gp", setup.source_text)
+        # run.json last: a folder that has it is complete (see finish_creation).
+        R.write_text(tmp / "run.json", R.dumps(run) + "\n")
+        try:
+            os.rename(tmp, out)  # replaces an empty directory, fails on anything else
+        except OSError as err:
+            if err.errno in (errno.ENOTEMPTY, errno.EEXIST, errno.ENOTDIR, errno.EISDIR):
+                raise R.RunError("appeared while this run was being set up (another gpdsl "
+                                 "evolve?); choose another --out", str(out), 0, 0) from None
+            raise
+        lock.moved(out)
+        fsync_dir(out.parent)
+        return lock
     except BaseException:
+        if lock is not None:
+            lock.release()
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def _creation_folder(name: str, folder: Path) -> bool:
+    """Whether ``folder`` is one of _create's temporary folders for ``name``."""
+    rest = folder.name[len(R.TMP_PREFIX) + len(name) + 1:]
+    return folder.name.startswith(R.TMP_PREFIX + name + "-") and rest != "" and \
+        all(c.isalnum() or c == "_" for c in rest)
+
+
+def finish_creation(rundir: str | os.PathLike[str]) -> bool:
+    """Finish making the run directory ``rundir`` when a ``gpdsl evolve`` was killed
+    after writing its run.json and source.gp in the temporary folder but before
+    renaming it into place (``rundir`` is then missing, or still empty). Then
+    ``--resume`` starts the run from its first generation, as the killed command
+    would have. Returns whether it did; changes nothing when there is no such
+    folder, or more than one."""
+    root = Path(rundir)
+    if R.is_run(root) or (root.exists() and not (root.is_dir() and not any(root.iterdir()))):
+        return False
+    found = [f for f in L.stale_folders(root)
+             if _creation_folder(root.name, f) and R.is_run(f)]
+    if len(found) != 1:
+        return False
+    tmp = found[0]
+    try:
+        lock = L.lock_run(tmp, "gpdsl evolve --resume", shown=root)
+    except R.RunError:
+        return False  # taken meanwhile
+    try:
+        R.read_run(tmp)
+        for sub in ("population", "lineage"):
+            (tmp / sub).mkdir(exist_ok=True)
+        fsync_dir(tmp)
+        os.rename(tmp, root)
+        lock.moved(root)
+        fsync_dir(root.parent)
+    except (OSError, R.RunError):
+        return False
+    finally:
+        lock.release()
+    return True
 
 
 def _stats(g: int, pop: list[Individual]) -> dict[str, Any]:
@@ -306,6 +378,9 @@ class _Run:
         self.best: dict[str, Any] | None = None
         # Digests of the genotypes strict checks confirmed valid (see confirm()).
         self.confirmed: set[bytes] = set()  # membership only, never iterated
+        # The manifest: the files the run started from, and each generation's.
+        self.inputs = M.build(rundir, -1)
+        self.generation_files: dict[str, Any] = {}
 
     # -- evaluation ---------------------------------------------------------------
     def _lookup(self, key: bytes) -> Result | None:
@@ -386,6 +461,10 @@ class _Run:
 
     # -- writing ------------------------------------------------------------------
     def _write_best(self, ind: Individual, g: int) -> None:
+        R.write_text(self.rundir / "best.gp", self.best_text(ind, g))
+
+    def best_text(self, ind: Individual, g: int) -> str:
+        """``best.gp`` for ``ind`` of generation ``g``."""
         from gpdsl.compiler.simplify import simplify
         from gpdsl.world.simulate import evaluate
 
@@ -417,7 +496,7 @@ class _Run:
         else:
             decl = A.Sequence(simple.name, simple.creature, simple.table, simple.codes,
                               simple.every, leading=tuple(lead))
-        R.write_text(self.rundir / "best.gp", format(A.Module((c, decl))))
+        return format(A.Module((c, decl)))
 
     def _rewrite_lines(self, name: str, g: int, line: str) -> None:
         path = self.rundir / name
@@ -450,18 +529,28 @@ class _Run:
         if self.best is None or top.fitness > self.best["fitness"]:
             self._write_best(top, g)
             self.best = {"name": top.name, "generation": g, "fitness": top.fitness}
+        for rel in M.generation_files(g):
+            self.generation_files[rel] = M.entry(d / rel)
+        files = dict(self.inputs)
+        files["generations.jsonl"] = {**M.entry(d / "generations.jsonl"), "lines": g + 1}
+        files["timing.jsonl"] = {"lines": g + 1}
+        files["best.gp"] = M.entry(d / "best.gp")
+        files.update(self.generation_files)
         checkpoint = {"format": R.CHECKPOINT_FORMAT, "generation": g,
                       "rng": self.rng.bit_generator.state,
                       "population": str(R.population_path(Path("."), g)),
                       "names": [ind.name for ind in pop], "best": self.best,
-                      "cache": {"generations": list(self.window_gens)}}
+                      "cache": {"generations": list(self.window_gens)},
+                      M.KEY: files}
         R.write_text(d / "checkpoint.json", R.dumps(checkpoint) + "\n")
 
     # -- the loop -------------------------------------------------------------------
-    def run(self, start: int, pop: list[Individual] | None, seeds: tuple[Genotype, ...]
-            ) -> RunResult:
+    def run(self, start: int, pop: list[Individual] | None, seeds: tuple[Genotype, ...],
+            until: int | None = None) -> RunResult:
+        """Generations ``start`` to the last (or to ``until``, included)."""
         opts = self.options
-        for g in range(start, opts.generations):
+        end = opts.generations if until is None else until + 1
+        for g in range(start, end):
             t0 = time.perf_counter()
             names = [R.individual_name(g, i) for i in range(opts.population)]
             tally = Tally()
@@ -487,7 +576,7 @@ class _Run:
             if self.on_generation is not None:
                 self.on_generation(stats)
         assert self.best is not None
-        return RunResult(self.rundir, opts.generations, self.best["name"],
+        return RunResult(self.rundir, end, self.best["name"],
                          self.best["generation"], self.best["fitness"])
 
 
@@ -535,14 +624,17 @@ def evolve(file: str | os.PathLike[str] | A.Module, creature: str, genome: str =
     evaluator = open_evaluator(setup.creature, opts.seconds, executor=executor,
                                workers=workers)
     reporter: Reporter = NullReporter()
+    lock: L.RunLock | None = None
     try:
-        _create(target, setup, opts)
+        lock = _create(target, setup, opts)
         reporter = _reporter(progress)
         run = _Run(target, setup.creature, genome, opts, evaluator, reporter, on_generation)
         return run.run(0, None, setup.seeds)
     finally:
         reporter.close()
         evaluator.close()
+        if lock is not None:
+            lock.release()
 
 
 def _load_population(rundir: Path, g: int, creature: A.Creature) -> list[Individual]:
@@ -566,16 +658,65 @@ def resume(rundir: str | os.PathLike[str], *, generations: int | None = None,
     exactly as an uninterrupted run would. ``generations`` may raise the number of
     generations (``run.json`` is updated: the result is that of a run started with
     the larger number); a run that is already complete is left as it is.
+
+    Holds the run directory's lock throughout (a :class:`~gpdsl.evolution.rundir.RunError`
+    names the process that holds it otherwise), and checks every file against the
+    checkpoint's manifest before it writes anything: a damaged file is a
+    ``RunError`` naming it (:func:`gpdsl.evolution.repair.repair` recomputes it).
+    A run whose ``gpdsl evolve`` was killed while creating its directory is
+    finished first (:func:`finish_creation`).
     """
     root = Path(rundir)
+    finish_creation(root)
+    R.read_run(root)  # no lock file in what is no run directory
+    with L.hold(root, "gpdsl evolve --resume"):
+        return _resume(root, generations, workers, executor, progress, on_generation)
+
+
+def _check_files(root: Path, checkpoint: dict[str, Any] | None, opts: Options) -> None:
+    """The run's files are what the checkpoint vouches for (see gpdsl.evolution.manifest)."""
+    if checkpoint is None:
+        return
+    done = checkpoint["generation"]
+    damages = M.verify(root, checkpoint)
+    if damages:
+        raise M.damage_error(root, damages, done)
+    if opts.generations < done + 1:
+        raise R.RunError(f"asks for {opts.generations} generations, but the checkpoint "
+                         f"has {done + 1} already", str(root / "run.json"), 0, 0)
+
+
+def _checkpoint_best(state: _Run, checkpoint: dict[str, Any], root: Path) -> str:
+    """``best.gp`` as the checkpoint vouches for it, recomputed from the population
+    of the best individual's generation."""
+    best = checkpoint["best"]
+    pop = _load_population(root, best["generation"], state.creature)
+    top = next((ind for ind in pop if ind.name == best["name"]), None)
+    if top is None:
+        raise R.RunError(f"its best individual {best['name']} is not in "
+                         f"population/gen-{best['generation']:04d}.gp",
+                         str(root / "checkpoint.json"), 0, 0)
+    return state.best_text(top, best["generation"])
+
+
+def _resume(root: Path, generations: int | None, workers: int | None,
+            executor: str | cf.Executor | None, progress: bool | Reporter,
+            on_generation: OnGeneration | None) -> RunResult:
     run = R.read_run(root)
     try:
         started = Options.from_json(run["options"])
     except (TypeError, ValueError) as err:
         raise R.RunError(f"bad options: {err}", str(root / "run.json"), 0, 0) from None
     opts = started
-    checkpoint = R.read_checkpoint(root)
+    try:
+        checkpoint = R.read_checkpoint(root)
+    except R.RunError as err:
+        err.message += ("; it records what every other file should hold, so it cannot be "
+                        "recomputed: remove it, and --resume redoes the run from its seed")
+        raise
     done = checkpoint["generation"] if checkpoint is not None else -1
+    # Everything the checkpoint needs is read and checked before anything is changed.
+    _check_files(root, checkpoint, started)
     if generations is not None and generations != opts.generations:
         if generations < done + 1:
             raise R.RunError(f"the run has finished {done + 1} generations already; "
@@ -583,7 +724,6 @@ def resume(rundir: str | os.PathLike[str], *, generations: int | None = None,
         opts = opts.replace(generations=generations)
     setup = prepare(root / "source.gp", run["creature"], run["genome"],
                     _run_seeds(root, run))
-    # Everything the checkpoint needs is read and checked before anything is changed.
     rng = np.random.default_rng(opts.seed)
     window: list[tuple[int, dict[bytes, Result]]] = []
     window_pops: list[list[Individual]] = []
@@ -607,17 +747,41 @@ def resume(rundir: str | os.PathLike[str], *, generations: int | None = None,
                                workers=workers)
     reporter: Reporter = NullReporter()
     try:
+        state = _Run(root, setup.creature, setup.genome, opts, evaluator, reporter,
+                     on_generation)
+        best_text: str | None = None
+        files = checkpoint.get(M.KEY) if checkpoint is not None else None
+        if checkpoint is not None and isinstance(files, dict):
+            want = files.get("best.gp")
+            if want is not None and M.entry(root / "best.gp") != want:
+                # The next generation had written its best before its checkpoint.
+                best_text = _checkpoint_best(state, checkpoint, root)
+                if M.digest(best_text.encode("utf-8")) != want:
+                    raise R.RunError("cannot recompute the best.gp the checkpoint vouches "
+                                     "for", str(root / "best.gp"), 0, 0)
+        # Checked; from here on the run directory is written.
+        L.clean_stale_folders(root)
         if opts.generations != started.generations:
             run["options"] = opts.to_json()
             R.write_text(root / "run.json", R.dumps(run) + "\n")
+            state.inputs = M.build(root, -1)
         R.clean_stale(root, done)
         for name in ("generations.jsonl", "timing.jsonl"):
             lines = R.read_lines(root / name)
             if len(lines) > done + 1:
                 R.write_lines(root / name, lines[:done + 1])
+        if best_text is not None:
+            R.write_text(root / "best.gp", best_text)
+        if checkpoint is not None:
+            if isinstance(files, dict):
+                state.generation_files = {
+                    rel: files[rel] for g in range(done + 1) for rel in M.generation_files(g)}
+            else:  # an older checkpoint without a manifest: vouch for what is there
+                state.generation_files = {
+                    rel: M.entry(root / rel) for g in range(done + 1)
+                    for rel in M.generation_files(g)}
         reporter = _reporter(progress)
-        state = _Run(root, setup.creature, setup.genome, opts, evaluator, reporter,
-                     on_generation)
+        state.reporter = reporter
         state.rng = rng
         for (g, entries), members in zip(window, window_pops):
             state.window.append(entries)

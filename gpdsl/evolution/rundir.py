@@ -10,11 +10,16 @@ run code. So there is no pickle anywhere, JSON is read strictly (no NaN or
 Infinity) and genotypes are gpdsl source read back with :func:`gpdsl.parse`.
 
 Why every file is written atomically (temporary file in the same folder, fsync,
-``os.replace``): a run may be killed at any instant, even with ``kill -9``, and
-``--resume`` must then find every file either as it was or as it is meant to be,
-never half written. Even the JSON Lines files are rewritten whole rather than
+``os.replace``, fsync of the folder): a run may be killed at any instant, even
+with ``kill -9``, or lose power, and ``--resume`` must then find every file
+either as it was or as it is meant to be, never half written. Even the JSON Lines files are rewritten whole rather than
 appended to, so a killed run never leaves a torn line; they are small (one line
 per generation).
+
+Each ``checkpoint.json`` also lists what every file it vouches for holds (size
+and SHA-256: :mod:`gpdsl.evolution.manifest`), so that ``--resume`` finds a file
+damaged since then instead of continuing from it; a directory being written is
+locked (:mod:`gpdsl.evolution.lock`, the file ``.gpdsl-lock`` while it is held).
 
 The helpers :func:`load_generation` and :func:`best_of` are what other commands
 use to read a run.
@@ -321,13 +326,20 @@ def best_of(rundir: str | os.PathLike[str], generation: int | None = None
 def clean_stale(rundir: Path, done: int) -> None:
     """Remove what a killed run may have left beyond generation ``done``
     (temporary files, population and lineage files of an unfinished generation),
-    so a resumed run ends with exactly the files of an uninterrupted one."""
+    so a resumed run ends with exactly the files of an uninterrupted one. Only
+    the holder of the run directory's lock may call it (gpdsl.evolution.lock):
+    another writer's temporary files are not debris."""
     for folder in (rundir, rundir / "population", rundir / "lineage"):
         if not folder.is_dir():
             continue
         for entry in folder.iterdir():
             if entry.name.startswith(TMP_PREFIX):
-                entry.unlink(missing_ok=True)
+                if entry.is_dir() and not entry.is_symlink():
+                    import shutil
+
+                    shutil.rmtree(entry, ignore_errors=True)
+                else:
+                    entry.unlink(missing_ok=True)
                 continue
             stem = entry.name.split(".")[0]
             if folder != rundir and stem.startswith("gen-") and stem[4:].isdigit() \

@@ -21,7 +21,10 @@ Before anything runs, every existing run directory is checked against what the
 experiment asks of it (creature, genome, seed controllers, options, program
 text): a directory made with other options is an error, never silently reused.
 A run may be asked for more generations than it has (it continues, as
-``gpdsl evolve --resume DIR --generations N`` does).
+``gpdsl evolve --resume DIR --generations N`` does). Each run is written under
+its run directory's lock, as ``gpdsl evolve`` writes one, so two experiments
+(or an experiment and a ``gpdsl evolve --resume``) never write one run at once:
+the second is refused with an error naming the process that holds the run.
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ from typing import Any
 
 from gpdsl.evolution import rundir as R
 from gpdsl.evolution.executors import connect_dask, process_pool, usable_cpus
+from gpdsl.evolution.lock import hold
 from gpdsl.experiment.spec import Experiment, ExperimentError, RunSpec
 
 __all__ = ["run_grid", "status", "check_fits", "Stopped", "GridReporter", "NullGridReporter"]
@@ -175,8 +179,16 @@ def _run(spec: RunSpec, executor: cf.Executor | None, workers: int,
     kwargs: dict[str, Any] = {"executor": executor, "workers": workers,
                               "on_generation": on_generation}
     if state == "partial":
-        result = resume(spec.rundir, generations=options.generations, **kwargs)
+        # The run's lock (resume takes it too) from before its state is read
+        # again: another writer of this run (a second `gpdsl experiment`, a
+        # `gpdsl evolve --resume`) is refused, never interleaved.
+        with hold(spec.rundir, "gpdsl experiment"):
+            state, _ = status(spec)
+            if state == "done":
+                return
+            result = resume(spec.rundir, generations=options.generations, **kwargs)
     else:
+        # A new run is locked from its creation on (gpdsl.evolution.lock).
         spec.rundir.parent.mkdir(parents=True, exist_ok=True)
         result = evolve(spec.creature.path, spec.creature.name, spec.config.genome,
                         seed_controllers=spec.config.seed_controllers, out=spec.rundir,
