@@ -2,7 +2,10 @@
 
 Every user mistake is a :class:`~gpdsl.errors.DslError`, printed as
 ``FILE:LINE:COL: error: MESSAGE`` with the source line and a caret; the exit
-code is 1 and there is never a traceback. Usage errors exit 2 (argparse).
+code is 1 and there is never a traceback. Usage errors exit 2 (argparse). A
+fault of the machine (a full disk, a read-only folder) is one line saying what
+happened and what to do, exit 1. Ctrl-C exits 130 and SIGTERM 143, each with
+one line (:func:`gpdsl.console.signals_handled`).
 
 Subcommands live next to what they drive (``gpdsl/evolution/command.py`` for
 ``evolve``, ...): each such module has ``register(subparsers)`` and keeps heavy
@@ -17,7 +20,10 @@ import importlib
 import sys
 from collections.abc import Sequence
 
-from gpdsl.console import report, seconds_arg, use_color
+from gpdsl.console import (
+    exit_code, fault_line, interruption, os_fault, report, seconds_arg, signals_handled,
+    use_color,
+)
 from gpdsl.errors import DslError
 from gpdsl.files import write_atomic
 from gpdsl.syntax.parser import load, parse
@@ -140,18 +146,23 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except DslError as err:
-        report(err)
-        return 1
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:  # `gpdsl ... | head`
-        return 0
+    """Run one command; its exit code (see the module notes)."""
+    with signals_handled():
+        try:
+            parser = build_parser()
+            args = parser.parse_args(argv)
+            return int(args.func(args) or 0)
+        except DslError as err:
+            report(err)
+            return 1
+        except KeyboardInterrupt as err:
+            print(interruption(err), file=sys.stderr)
+            return exit_code(err)
+        except BrokenPipeError:  # `gpdsl ... | head`
+            return 0
+        except OSError as err:  # a fault of the machine no command said better
+            print(fault_line(*os_fault(err), "run the command again"), file=sys.stderr)
+            return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -3,6 +3,11 @@
 The CLI prints them as ``FILE:LINE:COL: error: MESSAGE`` followed by the source
 line and a caret, the way compilers and ruff do, and never as a traceback.
 
+A *line* is what lark counts: text between two ``\n`` (a ``\r`` before the ``\n``
+is part of no line's shown text). :func:`source_lines` is that one definition;
+``str.splitlines`` (which also breaks at ``\f``, ``\v``, ``\x1c``-``\x1e``, U+0085,
+U+2028, U+2029 and a lone ``\r``) must not be used to find a line by number.
+
 A :class:`DslWarning` (from :mod:`gpdsl.lint`) is located and printed the same
 way, with ``warning`` for ``error``; it is never raised: a program with
 warnings is still a valid program.
@@ -10,9 +15,10 @@ warnings is still a valid program.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
-__all__ = ["DslError", "DslSyntaxError", "DslTypeError", "DslWarning", "Pos"]
+__all__ = ["DslError", "DslSyntaxError", "DslTypeError", "DslWarning", "Pos", "source_lines"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -25,13 +31,29 @@ class Pos:
     end_column: int | None = None
 
 
+def source_lines(text: str) -> list[str]:
+    """The lines of ``text`` as gpdsl (and lark) number them: split at ``\n`` only,
+    a final ``\n`` ending the last line rather than starting an empty one; a
+    ``\r`` ending a line (``\r\n`` files) is dropped."""
+    lines = text.split("\n")
+    if len(lines) > 1 and lines[-1] == "":
+        lines.pop()
+    return [ln[:-1] if ln.endswith("\r") else ln for ln in lines]
+
+
+@functools.lru_cache(maxsize=2)
+def _lines_of(text: str) -> list[str]:
+    # A checker reporting thousands of errors in one big file splits it once.
+    return source_lines(text)
+
+
 def _locate(pos: Pos | None, text: str | None) -> tuple[int, int, str | None]:
     """Line, column and source line of ``pos`` in ``text`` (0, 0, None: nowhere)."""
     line = pos.line if pos else 0
     column = pos.column if pos else 0
     source_line = None
     if text is not None and line > 0:
-        lines = text.splitlines()
+        lines = _lines_of(text)
         if line <= len(lines):
             source_line = lines[line - 1]
     return line, column, source_line
@@ -46,13 +68,17 @@ def _render(severity: str, message: str, filename: str, line: int, column: int,
     head = f"{filename}:{line}:{column}: {severity}: {message}"
     if source_line is None:
         return head
-    text = source_line.rstrip("\n").expandtabs(1)
+    text = source_line.rstrip("\r\n")
     if len(text) > 200:  # a line of binary junk must not flood the terminal
         start = max(0, column - 100)
         text = text[start : start + 200]
         caret_col = column - start
     else:
         caret_col = column
+    # Tabs count one column, as lark counts them; anything unprintable (a control
+    # character, a line separator) shows as '?', so the caret stays in place and
+    # the terminal is safe.
+    text = "".join(c if c.isprintable() else " " if c == "\t" else "?" for c in text)
     caret = " " * max(0, caret_col - 1) + "^"
     return f"{head}\n    {text}\n    {caret}"
 

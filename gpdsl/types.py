@@ -190,10 +190,30 @@ def _check_creature(c: A.Creature, err: _Errors) -> None:
                 err.add(f"gravity must be finite, found {v!r}", p.pos)
 
 
+class _Tables:
+    """What checking trees against one creature looks up, built once per creature
+    (not per tree: a creature with thousands of parts and a tree for each made
+    :func:`check` quadratic)."""
+
+    __slots__ = ("parts", "active", "opcodes")
+
+    def __init__(self, creature: A.Creature) -> None:
+        #: every named part (settings have no name)
+        self.parts: dict[str, A.Part] = {
+            p.name: p for p in creature.body if not isinstance(p, A.Setting)}
+        #: active components in op-code order
+        self.active: dict[str, A.ActivePart] = {p.name: p for p in creature.active}
+        self.opcodes = A.OpTable.of(creature)
+
+
+def _tables(creature: A.Creature) -> _Tables:
+    return _Tables(creature)
+
+
 def _check_expr(tree: A.Expr, creature: A.Creature, err: _Errors,
-                fallback: Pos | None) -> Type | None:
+                fallback: Pos | None, tables: _Tables | None = None) -> Type | None:
     """Type of ``tree``, or None if it is ill-typed (errors recorded). Iterative."""
-    parts = {p.name: p for p in creature.body if not isinstance(p, A.Setting)}
+    parts = (tables or _tables(creature)).parts
 
     def where(node: A.Expr) -> Pos | None:
         return node.pos or fallback
@@ -277,16 +297,17 @@ def _result_type(node: A.Expr) -> Type | None:
 
 
 def _check_controller(ctl: A.Controller | A.Sequence, creature: A.Creature,
-                      err: _Errors) -> None:
+                      err: _Errors, tables: _Tables | None = None) -> None:
+    tables = tables or _tables(creature)
     if ctl.every is not None and not (math.isfinite(ctl.every) and ctl.every > 0):
         err.add(f"'every' must be a positive number of seconds, found {ctl.every!r}", ctl.pos)
     if isinstance(ctl, A.Sequence):
-        if ctl.table != A.OpTable.of(creature):
+        if ctl.table != tables.opcodes:
             err.add(f"sequence '{ctl.name}' was made for a body with other active components "
                     f"than creature '{creature.name}'", ctl.pos)
         return
-    active = {p.name: p for p in creature.active}
-    others = {p.name: p for p in creature.body if not isinstance(p, A.Setting)}
+    active = tables.active
+    others = tables.parts
     seen: set[str] = set()
     for a in ctl.assigns:
         part = active.get(a.target)
@@ -299,12 +320,12 @@ def _check_controller(ctl: A.Controller | A.Sequence, creature: A.Creature,
             else:
                 err.add(f"creature '{creature.name}' has no active component '{a.target}'"
                         + (f"; expected one of {', '.join(active)}" if active else ""), a.pos)
-            _check_expr(a.expr, creature, err, a.pos)
+            _check_expr(a.expr, creature, err, a.pos, tables)
             continue
         if a.target in seen:
             err.add(f"component '{a.target}' gets a second tree; expected exactly one", a.pos)
         seen.add(a.target)
-        got = _check_expr(a.expr, creature, err, a.pos)
+        got = _check_expr(a.expr, creature, err, a.pos, tables)
         want = root_type(part)
         if got is not None and got is not want:
             states = "/".join(A.STATES[part.kind])
@@ -318,10 +339,12 @@ def _check_controller(ctl: A.Controller | A.Sequence, creature: A.Creature,
 
 
 def check(module: A.Module) -> A.Module:
-    """Check a whole module; returns it unchanged or raises :class:`DslTypeError`."""
+    """Check a whole module; returns it unchanged or raises :class:`DslTypeError`.
+    Linear in the size of the module: each creature's tables are built once."""
     err = _Errors(module)
     seen: dict[str, A.Decl] = {}
     creatures: dict[str, A.Creature] = {}
+    tables: dict[str, _Tables] = {}  # per creature, built when first needed
     for d in module.decls:
         if d.name in seen:
             err.add(f"duplicate declaration '{d.name}'", d.pos)
@@ -336,7 +359,9 @@ def check(module: A.Module) -> A.Module:
                 known = ", ".join(creatures) or "none in this file"
                 err.add(f"unknown creature '{d.creature}' (known: {known})", d.pos)
                 continue
-            _check_controller(d, creature, err)
+            if d.creature not in tables:
+                tables[d.creature] = _tables(creature)
+            _check_controller(d, creature, err, tables[d.creature])
     err.raise_if_any()
     return module
 

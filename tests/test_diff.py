@@ -358,8 +358,8 @@ def test_the_word_diff_keeps_the_printers_width_and_shows_the_new_tree(pair) -> 
     for markers in (True, False):  # markers when piped, colour (no width) on a terminal
         lines = [re.sub(r"\x1b\[[0-9;]*m", "", show(ln, not markers))
                  for ln in TreeWords(old, new, acts, mapping, markers).assign("s")]
-        # The printer itself exceeds its width by "then "/"not " joined to a line.
-        assert max(len(ln) for ln in lines) <= printer.WIDTH + 4
+        # Within the printer's width: its words in front of a child count now.
+        assert max(len(ln) for ln in lines) <= printer.WIDTH
     # Without markers, dropping the old text leaves the new tree's flat text.
     words = TreeWords(old, new, acts, mapping, False)
     flat = "".join(t for t, s in words.flat((), False, None) if s != "del")
@@ -384,6 +384,28 @@ def test_matching_is_one_to_one_and_keeps_types(pair) -> None:
         assert len(set(mapping.values())) == len(mapping)
         for p, q in mapping.items():
             assert A.get(a.expr, p).type is A.get(b.expr, q).type
+
+
+def test_deep_trees_diff_within_the_width_without_recursion() -> None:
+    # The printer breaks trees at every depth now (it printed flat below 24 levels),
+    # so the word diff follows it down, on an explicit stack.
+    j, c = A.Sensor("angle", ("j",)), A.Sensor("contact", ("a",))
+    tree: A.Expr = j
+    for i in range(3000):
+        tree = [A.Binary("*", tree, j), A.Unary("-", tree), A.Binary("**", j, tree),
+                A.If(c, tree, j), A.Binary("+", j, tree)][i % 5]
+    path = next(p for p, _ in A.walk(tree) if len(p) == 2000)
+    changed = A.replace(tree, path, A.Num(-1.0))
+    acts, mapping = diff_and_match(tree, changed)
+    for markers in (True, False):
+        lines = [re.sub(r"\x1b\[[0-9;]*m", "", show(ln, not markers))
+                 for ln in TreeWords(tree, changed, acts, mapping, markers).assign("s")]
+        assert max(map(len, lines)) <= printer.WIDTH
+        assert any("[-" in ln or "\x1b" in ln for ln in lines) or not markers
+    same = {p: p for p, _ in A.walk(changed)}
+    lines = TreeWords(changed, changed, [], same, markers=True).assign("s")
+    assert [show(ln, False) for ln in lines] == printer._assign(A.Assign("s", changed),
+                                                                 printer.WIDTH)
 
 
 def test_large_trees_diff_quickly_enough_to_run() -> None:

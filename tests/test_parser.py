@@ -10,9 +10,10 @@ from hypothesis import strategies as st
 from lark import Lark
 
 import gpdsl
-from gpdsl.errors import DslError, DslSyntaxError, DslTypeError
+from gpdsl.errors import DslError, DslSyntaxError, DslTypeError, DslWarning, Pos, source_lines
 from gpdsl.syntax import ast as A
-from gpdsl.syntax.parser import MAX_DEPTH, grammar
+from gpdsl.syntax import parser as parser_module
+from gpdsl.syntax.parser import LINE_BREAKS, MAX_DEPTH, MAX_SOURCE_BYTES, grammar
 from tests.conftest import examples
 
 GRAMMAR = (importlib.resources.files("gpdsl.grammars") / "gpdsl.lark").read_text()
@@ -273,3 +274,254 @@ def test_grammar_sentences_only_raise_dsl_errors(data) -> None:
         pass
     # Whatever parses prints back to the same program.
     assert gpdsl.parse(gpdsl.format(module)) == module
+
+
+# --- one definition of a line (issue 11) ----------------------------------------------
+
+#: The issue's example: `printf 'creature c {\f\n    bone b (0.0, 0.0) -> (0.0, 0.0)\n}\n'`.
+#: It used to report line 2 (a zero-length bone) and show an empty line.
+PRINTF = "creature c {\f\n    bone b (0.0, 0.0) -> (0.0, 0.0)\n}\n"
+
+
+def test_the_issue_example_names_the_form_feed_where_it_is() -> None:
+    with pytest.raises(DslSyntaxError) as info:
+        gpdsl.parse(PRINTF, filename="ff.gp")
+    err = info.value
+    assert (err.line, err.column) == (1, 13)
+    assert err.message.startswith("form feed (U+000C) is not allowed")
+    assert err.render().splitlines() == [
+        f"ff.gp:1:13: error: {err.message}", "    creature c {?", "    " + " " * 12 + "^"]
+
+
+@pytest.mark.parametrize("ch", sorted(LINE_BREAKS), ids=lambda c: f"U+{ord(c):04X}")
+@pytest.mark.parametrize("where", ["between words", "in a comment", "at the end"])
+def test_characters_other_tools_take_for_line_breaks_are_refused(ch: str, where: str) -> None:
+    # str.splitlines breaks at every one of them; lark (and so gpdsl) only at \n.
+    body = "creature c {\n    bone a (0, 0) -> (1, 0)  # a comment\n}\n"
+    at = {"between words": (2, 11), "in a comment": (2, 32), "at the end": (4, 1)}[where]
+    lines = body.split("\n")
+    line, col = at
+    lines[line - 1] = lines[line - 1][: col - 1] + ch + lines[line - 1][col - 1:]
+    text = "\n".join(lines)
+    with pytest.raises(DslSyntaxError) as info:
+        gpdsl.parse(text, filename="x.gp")
+    assert (info.value.line, info.value.column) == at
+    assert f"{LINE_BREAKS[ch]} (U+{ord(ch):04X})" in info.value.message
+    shown = info.value.render().splitlines()
+    assert len(shown) == 3 and shown[2].index("^") == 4 + col - 1
+
+
+def test_a_lone_carriage_return_is_refused_but_crlf_is_a_newline() -> None:
+    bad = "creature c {\r    bone b (0.0, 0.0) -> (0.0, 0.0)\n}\n"
+    with pytest.raises(DslSyntaxError, match="carriage return") as info:
+        gpdsl.parse(bad)
+    assert (info.value.line, info.value.column) == (1, 13)
+    crlf = PRINTF.replace("\f", "").replace("\n", "\r\n")
+    module = gpdsl.parse(crlf, filename="crlf.gp")  # parses; the checker finds the bone
+    with pytest.raises(DslTypeError) as info:
+        gpdsl.check(module)
+    err = info.value
+    assert (err.line, err.source_line) == (2, "    bone b (0.0, 0.0) -> (0.0, 0.0)")
+    assert err.render().splitlines()[1] == "    " + err.source_line
+    assert gpdsl.format(module) == PRINTF.replace("\f", "")
+
+
+def test_errors_and_warnings_find_lines_at_newlines_only() -> None:
+    # Whatever text they are given: splitlines would have taken \x0b for a break.
+    text = "one\x0bstill one\nline two\n"
+    assert source_lines(text) == ["one\x0bstill one", "line two"]
+    assert source_lines("a\r\nb\r\n") == ["a", "b"] and source_lines("") == [""]
+    err = DslError.at("m", Pos(2, 1), "f.gp", text)
+    assert err.source_line == "line two"
+    warn = DslWarning.at("m", Pos(1, 5), "f.gp", text)
+    assert warn.source_line == "one\x0bstill one"
+    # Unprintable characters show as '?' so the caret stays under its column.
+    assert warn.render().splitlines()[1:] == ["    one?still one", "        ^"]
+
+
+def test_unexpected_control_characters_do_not_reach_the_terminal() -> None:
+    with pytest.raises(DslSyntaxError, match="U\\+001B") as info:
+        gpdsl.parse("creature c { \x1b[31m }")
+    assert "\x1b" not in info.value.render()
+
+
+# --- the size limit counts bytes ------------------------------------------------------
+
+SMALL = "creature c { bone a (0, 0) -> (1, 0) }\n"
+
+
+def test_the_size_limit_counts_bytes_not_characters(tmp_path) -> None:
+    # 4.2 MB of 'é' (2 bytes each) in a comment: 2.1 million characters.
+    text = SMALL + "# " + "é" * 2_100_000 + "\n"
+    assert len(text) < MAX_SOURCE_BYTES < len(text.encode("utf-8"))
+    with pytest.raises(DslSyntaxError, match="too large") as info:
+        gpdsl.parse(text, filename="big.gp")
+    assert f"{len(text.encode()):,} bytes" in info.value.message
+    assert info.value.render().startswith("big.gp: error: file is too large")
+    path = tmp_path / "big.gp"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(DslSyntaxError, match="too large") as info:
+        gpdsl.load(path)
+    assert f"{path.stat().st_size:,} bytes" in info.value.message
+
+
+def test_a_file_of_exactly_the_limit_is_accepted(tmp_path) -> None:
+    head = SMALL + "# "
+    room = MAX_SOURCE_BYTES - len(head.encode()) - 1  # the final newline
+    text = head + "é" * (room // 2) + "x" * (room % 2) + "\n"
+    assert len(text.encode()) == MAX_SOURCE_BYTES
+    path = tmp_path / "limit.gp"
+    path.write_bytes(text.encode())
+    assert gpdsl.load(path).decls[0].name == "c"
+    path.write_bytes(text.encode() + b"\n")
+    with pytest.raises(DslSyntaxError, match="too large"):
+        gpdsl.load(path)
+
+
+# --- too-deep input is refused before lark parses it -----------------------------------
+
+DEEP = 100_000
+S = "controller k for c { s = "
+#: construct -> (expression, offset in it of the token that opens level 10,001)
+DEEP_INPUTS = {
+    "if-then": ("if true then " * DEEP + "1" + " else 1" * DEEP, MAX_DEPTH * 13),
+    "else-if": ("if true then 1 else " * DEEP + "1", MAX_DEPTH * 20),
+    "pow": ("1 ** " * DEEP + "1", MAX_DEPTH * 5 + 2),
+    "sum": ("1 + " * DEEP + "1", (MAX_DEPTH - 1) * 4 + 2),  # a left-deep chain
+    "and": ("true and " * DEEP + "true", (MAX_DEPTH - 1) * 9 + 5),
+    "neg": ("-" * DEEP + "1", MAX_DEPTH),
+    "not": ("not " * DEEP + "true", MAX_DEPTH * 4),
+    "parens": ("(" * DEEP + "1" + ")" * DEEP, MAX_DEPTH),
+    "calls": ("sin(" * DEEP + "1" + ")" * DEEP, MAX_DEPTH * 4),
+    # three levels a "-(1 ** (if": level 10,001 is the "**" of the 3,334th
+    "mixed": ("-(1 ** (if true then " * DEEP + "1" + " else 1))" * DEEP, MAX_DEPTH // 3 * 21 + 4),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(DEEP_INPUTS))
+def test_too_deep_input_is_refused_before_lark_parses_it(monkeypatch, kind: str) -> None:
+    # Rejecting a 100,000-deep 'if' took lark 21 s; now a scan stops at level 10,001.
+    def no_lark() -> None:
+        raise AssertionError("lark was asked to parse input nested too deeply")
+
+    monkeypatch.setattr(parser_module, "grammar", no_lark)
+    body, offset = DEEP_INPUTS[kind]
+    with pytest.raises(DslSyntaxError, match="nested too deeply") as info:
+        gpdsl.parse(HEAD + S + body + " }\n")
+    assert (info.value.line, info.value.column) == (7, len(S) + offset + 1)
+
+
+@pytest.mark.parametrize("body", ["1 ** " * (MAX_DEPTH - 1) + "1", "1 + " * (MAX_DEPTH - 1) + "1"],
+                         ids=["pow", "sum"])
+def test_exactly_the_deepest_expression_is_accepted(body: str) -> None:
+    tree = expr(body)
+    assert A.depth(tree) == MAX_DEPTH
+    with pytest.raises(DslSyntaxError, match="nested too deeply"):
+        expr(body.replace("1 ", "1 ** 1 ", 1) if "**" in body else "1 + " + body)
+
+
+def _max_parens(text: str) -> int:
+    level = best = 0
+    for ch in text:
+        level += (ch == "(") - (ch == ")")
+        best = max(best, level)
+    return best
+
+
+@st.composite
+def _written(draw, tree: A.Expr) -> str:
+    """``tree`` as text with redundant parentheses, spaces, newlines and comments."""
+    from gpdsl.syntax import printer as P
+
+    def gap() -> str:
+        return draw(st.sampled_from(["", " ", "  ", "\n  ", " # c\n"]))
+
+    def text(node: A.Expr, parens: bool) -> str:
+        kids = node.children
+        if not kids:
+            out = P._leaf(node)
+        else:
+            sub = [text(k, P._needs_parens(node, i, k) or draw(st.integers(0, 5)) == 0)
+                   for i, k in enumerate(kids)]
+            if isinstance(node, A.If):
+                out = f"if {sub[0]} then {sub[1]} else {sub[2]}"
+            elif isinstance(node, A.Binary):
+                out = f"{sub[0]}{gap()} {node.op} {gap()}{sub[1]}"
+            elif node.op in ("not", "-"):
+                out = ("not " if node.op == "not" else "-") + gap() + sub[0]
+            else:
+                out = f"{node.op}({gap()}{sub[0]}{gap()})"
+        return f"({gap()}{out}{gap()})" if parens else out
+
+    return text(tree, False)
+
+
+@st.composite
+def _expression_texts(draw) -> str:
+    import gpdsl.strategies as gs
+
+    creature = gpdsl.parse(HEAD).decls[0]
+    tree = draw(gs.expressions(creature, draw(st.sampled_from(list(A.Type))),
+                               max_depth=12, max_size=60))
+    return draw(_written(tree))
+
+
+@settings(max_examples=examples(1000))
+@given(_expression_texts())
+def test_the_depth_scan_counts_levels_exactly_as_the_parser(text: str) -> None:
+    # The scan that refuses deep input before lark must count as the AST does
+    # (parentheses are no level but have their own limit; "-1.5" is one constant),
+    # or it would refuse a program the limit allows.
+    tree = expr(text)
+    deepest = max(A.depth(tree), _max_parens(text))
+    assert parser_module._scan(text, 0, deepest) is None
+    if deepest > 1:  # (a limit of 0 levels would refuse a lone leaf; it is 10,000)
+        assert parser_module._scan(text, 0, deepest - 1) is not None
+
+
+def test_sequences_of_one_creature_share_its_opcode_table(monkeypatch) -> None:
+    calls = []
+    real = A.OpTable.of.__func__
+    monkeypatch.setattr(A.OpTable, "of", classmethod(
+        lambda cls, c: calls.append(c.name) or real(cls, c)))
+    gpdsl.parse(HEAD + "".join(f"sequence q{i} for c {{ s.relax nop }}\n" for i in range(5)))
+    assert calls == ["c"]
+
+
+# --- numbers are ASCII, and do not underflow silently -----------------------------------
+
+@settings(max_examples=examples(200))
+@given(st.characters(categories=["Nd"]).filter(lambda c: not c.isascii()))
+def test_other_scripts_digits_are_not_numbers(digit: str) -> None:
+    # '١' used to read as 1.0: Python's \d matches every script's digits.
+    for src in (f"creature c {{ bone b ({digit}, 0) -> (2, 0) }}",
+                HEAD + f"controller k for c {{ s = 1{digit} }}"):
+        with pytest.raises(DslSyntaxError, match="ASCII digits 0-9"):
+            gpdsl.parse(src)
+
+
+def test_the_issue_example_of_arabic_indic_digits() -> None:
+    with pytest.raises(DslSyntaxError) as info:
+        gpdsl.parse("creature c { bone b (١, 0) -> (٢, 0) }")
+    assert (info.value.line, info.value.column) == (1, 22)
+    assert "U+0661 ARABIC-INDIC DIGIT ONE" in info.value.message
+
+
+@pytest.mark.parametrize("literal", ["1e-400", "2e-324", "0.0001e-321", "9e-99999", ".5e-400"])
+def test_a_literal_that_underflows_to_zero_is_an_error(literal: str) -> None:
+    for src in (f"creature c {{ bone b ({literal}, 0) -> (2, 0) }}",
+                f"creature c {{ bone b (-{literal}, 0) -> (2, 0) }}",
+                HEAD + f"controller k for c {{ s = {literal} * angle(j) }}"):
+        with pytest.raises(DslSyntaxError, match="too small for a float") as info:
+            gpdsl.parse(src)
+        assert "write 0.0" in info.value.message
+
+
+@pytest.mark.parametrize("literal, value", [
+    ("0e-400", 0.0), ("0.000e5", 0.0), ("3e-324", 5e-324), ("2.5e-324", 5e-324),
+    ("5e-324", 5e-324), ("1e-310", 1e-310), ("2.2250738585072014e-308", 2.2250738585072014e-308),
+])
+def test_zero_and_subnormal_literals_are_fine(literal: str, value: float) -> None:
+    got = expr(literal)
+    assert isinstance(got, A.Num) and got.value == value
+    assert gpdsl.format(got) == repr(value)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 import struct
 from pathlib import Path
 
@@ -13,6 +14,8 @@ from hypothesis import strategies as st
 import gpdsl
 import gpdsl.strategies as gs
 from gpdsl.syntax import ast as A
+from gpdsl.syntax import printer as P
+from gpdsl.syntax.parser import MAX_DEPTH as P_MAX_DEPTH
 from tests.conftest import examples
 
 CREATURES = sorted(Path(__file__).parent.parent.glob("creatures/*.gp"))
@@ -148,15 +151,209 @@ def test_long_expressions_break_readably() -> None:
     assert lines[0] == "s ="
 
 
-def test_deep_tree_prints_flat_beyond_the_break_depth() -> None:
-    tree: A.Expr = J
-    for _ in range(5000):
-        tree = A.Binary("+", A.Num(1.0), tree)
-    out = gpdsl.format(tree, width=40)
-    assert gpdsl.format(gpdsl.parse(
-        "creature c { bone a (0, 0) -> (1, 0) bone b (1, 0) -> (2, 0) joint j a.end b.start "
-        "spring s a.mid b.mid }\ncontroller k for c {\n    s = " + out + "\n}"
-    ).decls[1].assigns[0].expr, width=40) == out
+# --- the width guarantee ---------------------------------------------------------------
+
+_NUMBER = r"-?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:e[-+]?[0-9]+)?"
+_SENSOR = r"[a-z]+\([A-Za-z0-9_]+(?:, [A-Za-z0-9_]+)*\)"
+#: What a line longer than the width may hold: one number or sensor reading, after at
+#: most the operator that joins it to the line before.
+_LONG_ITEM = re.compile(rf"(?:(?:\*\*|[-+*/<>]=?|and|or|xor) )?({_NUMBER}|{_SENSOR})")
+
+
+def overlong(text: str, width: int) -> list[str]:
+    """The lines of ``text`` that break the width guarantee: longer than ``width``
+    and not one item (an atom, or a word of a declaration) too long to fit.
+    Comments are kept as written and do not count."""
+    deepest = max(P.max_indent(width), len(P.CONTINUE))
+    bad = []
+    for line in text.split("\n"):
+        line = line.split("#", 1)[0].rstrip()  # gpdsl has no strings: '#' starts a comment
+        if len(line) <= width:
+            continue
+        body = line.strip()
+        m = _LONG_ITEM.fullmatch(body)
+        item = m.group(1) if m else (body if " " not in body else None)
+        # Indentation is at most `deepest` and an operator at most 4 wide, so an item
+        # that overflows must be too long to fit there.
+        if item is None or len(item) <= width - deepest - 4:
+            bad.append(line)
+    return bad
+
+
+def test_overlong_catches_lines_that_break_the_guarantee() -> None:
+    assert overlong("x" * 50, 40) == []  # one word
+    assert overlong("    + " + "1" * 40, 40) == []  # an operator and one long number
+    assert overlong("    + 1.0 + " + "2" * 30, 40) != []  # two items
+    assert overlong("    bone b  # " + "a long comment " * 5, 40) == []
+    assert overlong("    then elevation(b) + elevation(b) + elevation(b)", 40) != []
+    assert overlong(" " * 36 + "+ 12345", 40) != []  # indented past max_indent
+
+
+ISSUE_EXAMPLE = (
+    "creature c { bone b (0, 0) -> (1, 0) bone d (1, 0) -> (2, 0) joint j b.end d.start "
+    "claw k b.end }\ncontroller q for c { k = if contact(b) then elevation(b) + elevation(b) "
+    "+ elevation(b) + elevation(b) > 1234567890.12345 else false }\n")
+
+
+def test_the_words_before_a_child_count_towards_the_width() -> None:
+    # The issue's example: "then " joined to an 85-wide line made an 89-wide one.
+    out = gpdsl.format(gpdsl.parse(ISSUE_EXAMPLE))
+    assert max(len(line) for line in out.splitlines()) <= P.WIDTH, out
+    assert gpdsl.parse(out) == gpdsl.parse(ISSUE_EXAMPLE)
+    # "not " and "-" in front of an operand count too.
+    long_sum = " + ".join(["elevation(b)"] * 6)
+    for src in (f"k = not ({long_sum} > 1.0) and contact(b)",
+                f"k = -sin({long_sum}) > 1.0",
+                f"k = not {long_sum} > 123456789.0"):
+        module = gpdsl.parse(ISSUE_EXAMPLE.split("controller")[0]
+                             + "controller q for c { " + src + " }")
+        for width in (40, 60, 88):
+            text = gpdsl.format(module, width=width)
+            assert overlong(text, width) == [], text
+            assert gpdsl.parse(text) == module
+
+
+@settings(max_examples=examples(1000))
+@given(programs(), st.sampled_from([24, 40, 60, 88, 120]))
+def test_no_line_is_longer_than_the_width(module: A.Module, width: int) -> None:
+    text = gpdsl.format(module, width=width)
+    assert overlong(text, width) == [], text
+
+
+_OPS = [*A.ARITH_OPS, *A.COMPARE_OPS, *A.LOGIC_OPS]
+
+
+@st.composite
+def deep_trees(draw) -> A.Expr:
+    """A random spine 25 to 150 levels deep (past the 24 the printer used to break
+    at), every level a random node kind with the spine in a random slot and
+    small random subtrees in the others. Types are mixed: the printer and the
+    parser do not look at them."""
+    creature = gpdsl.parse(HEAD_C).decls[0]
+    side = st.one_of(gs.expressions(creature, A.Type.NUM, max_size=4),
+                     gs.expressions(creature, A.Type.BOOL, max_size=4))
+    tree = draw(side)
+    for _ in range(draw(st.integers(25, 150))):
+        kind = draw(st.integers(0, 2))
+        if kind == 0:
+            tree = A.Unary(draw(st.sampled_from([*A.UNARY_NUM_OPS, "not"])), tree)
+        elif kind == 1:
+            other = draw(side)
+            left = draw(st.booleans())
+            tree = A.Binary(draw(st.sampled_from(_OPS)), tree if left else other,
+                            other if left else tree)
+        else:
+            kids = [draw(side), draw(side), draw(side)]
+            kids[draw(st.integers(0, 2))] = tree
+            tree = A.If(*kids)
+    return tree
+
+
+@settings(max_examples=examples(300))
+@given(deep_trees(), st.sampled_from([24, 40, 88]))
+def test_deep_random_trees_keep_the_width_and_roundtrip(tree: A.Expr, width: int) -> None:
+    text = gpdsl.format(A.Assign("s", tree), width=width)
+    assert overlong(text, width) == [], text
+    module = gpdsl.parse(HEAD_C + "controller q for c {\n" + text + "}\n")
+    assert module.decls[1].assigns[0].expr == tree
+    assert gpdsl.format(module.decls[1].assigns[0], width=width) == text
+
+
+def _deep(kind: str, n: int) -> A.Expr:
+    tree: A.Expr = J if kind not in ("not", "if-bool") else C
+    for i in range(n):
+        if kind == "right-sum":
+            tree = A.Binary("+", A.Num(1.0), tree)
+        elif kind == "left-sum":
+            tree = A.Binary("-", tree, A.Sensor("elevation", ("a",)))
+        elif kind == "pow":
+            tree = A.Binary("**", K, tree)
+        elif kind == "neg":
+            tree = A.Unary("-", tree)
+        elif kind == "sin":
+            tree = A.Unary("sin", tree)
+        elif kind == "not":
+            tree = A.Unary("not", tree)
+        elif kind == "else-if":
+            tree = A.If(C, A.Num(float(i)), tree)
+        elif kind == "then-if":
+            tree = A.If(C, tree, A.Num(float(i)))
+        elif kind == "if-bool":
+            tree = A.If(tree, C, A.Unary("not", C))
+        elif kind == "mixed":
+            tree = [A.Binary("*", tree, J), A.Unary("-", tree), A.Binary("**", J, tree),
+                    A.If(C, tree, J), A.Binary("+", J, tree)][i % 5]
+    return tree
+
+
+HEAD_C = ("creature c { bone a (0, 0) -> (1, 0) bone b (1, 0) -> (2, 0) joint j a.end b.start "
+          "spring s a.mid b.mid claw k a.end }\n")
+DEEP_KINDS = ["right-sum", "left-sum", "pow", "neg", "sin", "not", "else-if", "then-if",
+              "if-bool", "mixed"]
+
+
+@pytest.mark.parametrize("kind", DEEP_KINDS)
+def test_deep_trees_are_broken_within_the_width(kind: str) -> None:
+    # Below 24 levels the printer used to print flat: one line was 18,654 wide.
+    tree = _deep(kind, 2000)
+    target = "k" if tree.type is A.Type.BOOL else "s"
+    for width in (40, 88):
+        text = gpdsl.format(A.Assign(target, tree), width=width)
+        assert overlong(text, width) == [], kind
+        lines = text.splitlines()
+        assert max(len(ln) - len(ln.lstrip()) for ln in lines) <= P.max_indent(width)
+        module = gpdsl.parse(HEAD_C + "controller q for c {\n" + text + "}\n")
+        assert module.decls[1].assigns[0].expr == tree
+        # Idempotent: the canonical text reformats to itself.
+        assert gpdsl.format(module.decls[1].assigns[0], width=width) == text
+
+
+def test_the_deepest_trees_print_in_linear_time() -> None:
+    # 10,000 levels (the parser's limit) print without recursion; the layout makes one
+    # choice per node, so this is quick (no timing asserted, only that it finishes).
+    for kind in ("mixed", "else-if", "not"):
+        tree = _deep(kind, P_MAX_DEPTH - 1)
+        text = gpdsl.format(tree, width=88)
+        assert overlong(text, 88) == []
+
+
+def test_creature_parts_and_headers_wrap() -> None:
+    src = ("creature a_rather_long_creature_name {\n"
+           "    bone upper_leg (-123.456, 78.9012) -> (-123.456, 10.5) mass 2.25 radius 1.5 "
+           "friction 0.75\n"
+           "    bone lower_leg (-123.456, 10.5) -> (-100.0, 0.0)\n"
+           "    joint knee_joint upper_leg.end lower_leg.start limit -90.0 90.0\n"
+           "    spring calf_spring upper_leg.mid lower_leg.mid stiffness 300.0 damping 12.5 "
+           "lengths 10.0 20.0 30.0\n"
+           "    angular knee_spring knee_joint angles -30.0 0.0 30.0 stiffness 1000.0 "
+           "damping 5.0\n"
+           "}\n"
+           "controller a_controller_with_a_long_name for a_rather_long_creature_name "
+           "every 0.25 {\n    calf_spring = 1.0\n    knee_spring = 1.0\n}\n")
+    module = gpdsl.parse(src)
+    for width in (24, 40, 60):
+        text = gpdsl.format(module, width=width)
+        assert overlong(text, width) == [], text
+        assert gpdsl.parse(text) == module
+        assert gpdsl.format(gpdsl.parse(text), width=width) == text
+    text = gpdsl.format(module, width=60)
+    assert "    bone upper_leg (-123.456, 78.9012) -> (-123.456, 10.5)\n" \
+           "        mass 2.25 radius 1.5 friction 0.75\n" in text
+    assert "controller a_controller_with_a_long_name\n" \
+           "        for a_rather_long_creature_name every 0.25 {\n" in text
+
+
+def test_comments_stay_with_wrapped_parts_and_headers() -> None:
+    src = ("creature c {  # the header\n"
+           "    bone a (0, 0) -> (10, 0) mass 1 radius 2 friction 3  # after a\n"
+           "    bone b (10, 0) -> (20, 0)\n}\n"
+           "sequence a_long_sequence_name for c every 0.5 {  # seq header\n    nop\n}\n")
+    module = gpdsl.parse(src)
+    text = gpdsl.format(module, width=30)
+    assert "friction 3.0  # after a\n" in text
+    assert "every 0.5 {  # seq header\n" in text
+    assert text.index("sequence a_long_sequence_name") < text.index("every 0.5 {")
+    assert gpdsl.format(gpdsl.parse(text), width=30) == text
 
 
 COMMENTED = """\

@@ -191,3 +191,39 @@ def test_deep_trees_type_check_without_recursion() -> None:
     for i in range(20_000):
         tree = A.Unary("sin", tree) if i % 2 else A.Binary("+", tree, A.Num(1.0))
     assert check_expr(tree, worm) is A.Type.NUM
+
+
+def _chain_program(k: int, controllers: int = 2, sequences: int = 2) -> str:
+    """A creature of k segments (a spring each), trees for every spring, sequences."""
+    parts = [f"bone b{i} ({10 * i}, 50) -> ({10 * i + 10}, 50)" for i in range(k + 1)]
+    parts += [f"joint j{i} b{i}.end b{i + 1}.start" for i in range(k)]
+    parts += [f"spring s{i} b{i}.mid b{i + 1}.mid" for i in range(k)]
+    text = "creature chain {\n" + "\n".join(parts) + "\n}\n"
+    for c in range(controllers):
+        text += f"controller k{c} for chain {{\n" + "".join(
+            f"s{i} = angle(j{i}) * {c}.5\n" for i in range(k)) + "}\n"
+    for q in range(sequences):
+        text += f"sequence q{q} for chain {{ s0.relax nop s{k - 1}.stretch }}\n"
+    return text
+
+
+def test_check_builds_each_creatures_tables_once(monkeypatch) -> None:
+    # They were rebuilt for every tree: check was quadratic in the number of trees
+    # (40,000 lines took 17.8 s). Counted, not timed.
+    import gpdsl.types as T
+
+    module = gpdsl.parse(_chain_program(300))
+    built: list[str] = []
+    real = T._tables
+    monkeypatch.setattr(T, "_tables", lambda c: built.append(c.name) or real(c))
+    assert gpdsl.check(module) is module
+    assert built == ["chain"]
+
+
+def test_errors_in_many_trees_are_all_reported_once() -> None:
+    text = _chain_program(50, controllers=1, sequences=0).replace("angle(j", "angle(b")
+    with pytest.raises(DslTypeError) as info:
+        gpdsl.check(gpdsl.parse(text))
+    errs = info.value.errors
+    assert len(errs) == 50
+    assert all(e.source_line.strip().startswith(f"s{i} = angle(b{i})") for i, e in enumerate(errs))

@@ -13,13 +13,24 @@ that make no sense are usage errors (exit 2). All of them are found before the
 run directory is created. numpy, pymunk and rich load only when the command runs.
 The run directory actually written is printed first and last, with the commands
 that look at it.
+
+Faults of the machine during a run (a full disk, a folder that turned
+read-only, worker processes that keep dying, a lost Dask scheduler) are one
+line saying what happened and what to do, then ``continue with: gpdsl evolve
+--resume DIR`` (exit 1); the run's checkpoint is the last one written, so the
+resumed run ends as an unbroken one would. Ctrl-C (exit 130) and SIGTERM (exit
+143) stop the run and say the same. ``--workers`` beyond what a generation can
+use (its individuals, the usable CPUs) is lowered, with a note.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import shlex
 import sys
+import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -110,6 +121,9 @@ def register(subparsers: Any) -> None:
                      "...-2, -3, ... if that exists; the directory used is printed)")
     run.add_argument("--resume", metavar="DIR", help="continue the run in DIR; with "
                      "--generations N, extend a finished run to N generations")
+    run.add_argument("--repair", action="store_true",
+                     help="with --resume: first recompute, from the run's seed, the files "
+                          "that differ from what the checkpoint records, then continue")
     run.add_argument("--seconds", type=seconds_arg, metavar="S",
                      help="simulated seconds per evaluation (default: the creature's "
                           "duration, 10 s)")
@@ -223,8 +237,11 @@ def _given(args: argparse.Namespace) -> dict[str, Any]:
     return given
 
 
-def _check_resume(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
-    """Whatever is given with --resume must agree with the run."""
+def _check_resume(args: argparse.Namespace, parser: argparse.ArgumentParser
+                  ) -> dict[str, Any]:
+    """Whatever is given with --resume must agree with the run, whose checkpoint
+    must make sense and whose directory must be writable (an OSError otherwise,
+    which :func:`_cmd_evolve` says in one line). Returns its run.json."""
     from gpdsl.evolution import rundir as R
 
     root = Path(args.resume)
@@ -252,26 +269,132 @@ def _check_resume(args: argparse.Namespace, parser: argparse.ArgumentParser) -> 
         if text != (root / "source.gp").read_bytes():
             raise R.RunError(f"differs from the program the run was started with "
                              f"({root / 'source.gp'})", args.file, 0, 0)
+    checkpoint = R.read_checkpoint(root)
+    if checkpoint is not None and checkpoint["generation"] < 0:
+        raise R.RunError(f"'generation' is {checkpoint['generation']}, not a finished "
+                         "generation (0 or more); the checkpoint is damaged",
+                         str(root / "checkpoint.json"), 0, 0)
+    _probe(root)
+    return run
 
 
-def _interrupted(target: Path) -> int:
-    """Ctrl-C: one line that says how to go on (the CLI adds nothing)."""
+def _probe(folder: Path) -> None:
+    """Raise the OSError that writing in ``folder`` would meet (read-only, full)."""
+    from gpdsl.files import TMP_PREFIX
+
+    fd, name = tempfile.mkstemp(dir=folder, prefix=TMP_PREFIX, suffix=".probe")
+    os.close(fd)
+    try:
+        os.unlink(name)
+    except FileNotFoundError:  # pragma: no cover - removed by a run's clean-up
+        pass
+
+
+def _check_out_folder(target: Path) -> None:
+    """``--out`` must be able to become a folder: no file on the way to it, and a
+    writable folder to make it in (an OSError otherwise)."""
+    from gpdsl.evolution import rundir as R
+
+    for parent in target.parents:  # the nearest first
+        if parent.is_dir():
+            _probe(parent)
+            return
+        if parent.exists() or parent.is_symlink():
+            raise R.RunError(f"{parent} is a file, not a folder; choose another --out",
+                             str(target), 0, 0)
+
+
+def _resume_command(target: Path, args: argparse.Namespace) -> str:
+    words = ["gpdsl", "evolve", "--resume", shlex.quote(str(target))]
+    if args.executor not in (None, "process"):
+        words += ["--executor", args.executor]
+    return " ".join(words)
+
+
+def _interrupted(target: Path, args: argparse.Namespace,
+                 err: BaseException | None = None) -> int:
+    """Ctrl-C or SIGTERM: one line that says how to go on (the CLI adds nothing);
+    130 or 143."""
+    from gpdsl.console import EXIT_INTERRUPTED, exit_code, interruption
+    from gpdsl.evolution import rundir as R
+
+    word = interruption(err) if err is not None else "interrupted"
+    if R.is_run(target):
+        print(f"{word}; continue with: {_resume_command(target, args)}", file=sys.stderr)
+    else:
+        print(f"{word} before the run directory was written", file=sys.stderr)
+    return exit_code(err) if err is not None else EXIT_INTERRUPTED
+
+
+def _fault(target: Path, args: argparse.Namespace, what: str, fix: str) -> int:
+    """A fault of the machine: one line, what happened and what to do; exit 1."""
+    from gpdsl.console import fault_line
     from gpdsl.evolution import rundir as R
 
     if R.is_run(target):
-        print(f"interrupted; continue with: gpdsl evolve --resume {target}", file=sys.stderr)
+        line = fault_line(what, fix, f"continue with: {_resume_command(target, args)}")
+    elif args.resume is None:
+        line = fault_line(what, f"choose another --out, or {fix}", "run the command again")
     else:
-        print("interrupted before the run directory was written", file=sys.stderr)
-    return 130
+        line = fault_line(what, fix, "run the command again")
+    print(line, file=sys.stderr)
+    return 1
 
 
-def _only_creature(path: str) -> str:
-    """``--creature``'s default: the file's only creature (a located error otherwise)."""
+def _guarded(target: Path, args: argparse.Namespace, run: Callable[[], Any]) -> Any:
+    """``run()``'s result, or the exit code of what stopped it (an interrupt, a
+    fault: each said in one line)."""
+    from gpdsl.console import check_stop, interrupts_deferred, os_fault, quiet_notices
+    from gpdsl.evolution.executors import EvaluationError
+
+    try:
+        with quiet_notices(args.quiet), interrupts_deferred():
+            result = run()
+            check_stop()  # an interrupt swallowed after the last evaluation
+            return result
+    except KeyboardInterrupt as err:
+        return _interrupted(target, args, err)
+    except EvaluationError as err:
+        return _fault(target, args, err.what, err.fix)
+    except OSError as err:
+        return _fault(target, args, *os_fault(err, target))
+
+
+def _workers(args: argparse.Namespace, population: Any) -> int | None:
+    """``--workers``, lowered (with a note) to what a generation can use."""
+    from gpdsl.evolution.executors import pool_size
+
+    if args.workers is None or not isinstance(population, int) or population < 1 \
+            or args.executor not in (None, "process"):
+        return args.workers
+    n, why = pool_size(args.workers, population)
+    if why is not None:
+        _say(args, f"note: --workers {args.workers}: using {n} ({why})")
+    return n
+
+
+def _creature(path: str, name: str | None) -> str:
+    """The creature to evolve for: ``--creature NAME`` (reported where it was typed
+    when FILE has no such creature, with the closest name), else FILE's only one."""
     from gpdsl.errors import DslError
+    from gpdsl.evolution.spec import PathError, unknown
+    from gpdsl.syntax import ast as A
     from gpdsl.syntax.parser import load
     from gpdsl.types import check
 
+    if not os.path.exists(path) and ":" in path:
+        head, _, tail = path.rpartition(":")
+        if os.path.isfile(head):
+            raise PathError(f"evolve takes the program FILE itself; to evolve for creature "
+                            f"'{tail}' write: gpdsl evolve {head} --creature {tail} (and to "
+                            f"start from a controller: --seed-controller {path})", path)
     module = check(load(path))
+    if name is not None:
+        # A controller's name is left to the engine, which says what it is instead.
+        if module.creature(name) is None and not isinstance(module.find(name),
+                                                            (A.Controller, A.Sequence)):
+            raise unknown(name, "creature", module.creatures, path, f"--creature {name}")
+        return name
     names = [c.name for c in module.creatures]
     if len(names) == 1:
         return names[0]
@@ -291,7 +414,7 @@ def _seeds(file: str, specs: list[str] | None, creature: str) -> list[Any]:
     """Each ``--seed-controller``: a name declared in FILE stays a name (run.json
     records it); any other SPEC is resolved to its declaration, which must be
     written for a creature of the same name and shape."""
-    from gpdsl.evolution.spec import PathError, resolve
+    from gpdsl.evolution.spec import PathError, resolve, unknown
     from gpdsl.syntax.parser import load
 
     if not specs:
@@ -300,6 +423,9 @@ def _seeds(file: str, specs: list[str] | None, creature: str) -> list[Any]:
     out: list[Any] = []
     for spec in specs:
         if spec.isidentifier() and (module.find(spec) is not None or not Path(spec).exists()):
+            if module.find(spec) is None:
+                raise unknown(spec, "controller", module.controllers, file,
+                              f"--seed-controller {spec}")
             out.append(spec)
             continue
         target = resolve(spec)
@@ -323,19 +449,46 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
     from gpdsl.evolution.options import Options
 
     progress = not args.quiet
+    if args.repair and args.resume is None:
+        parser.error("--repair goes with --resume DIR")
     if args.resume is not None:
-        _check_resume(args, parser)
         target = Path(args.resume)
-        _say(args, f"continuing {target}")
-        try:
-            result = resume(target, generations=args.generations, workers=args.workers,
-                            executor=args.executor, progress=progress)
-        except KeyboardInterrupt:
-            return _interrupted(target)
+        from gpdsl.evolution.engine import finish_creation
+
+        # A kill after the new directory was written but before it was renamed
+        # into place: finish that first, so the run is there to resume.
+        _guarded(target, args, lambda: finish_creation(target))
+        checked = _guarded(target, args, lambda: _check_resume(args, parser))
+        if isinstance(checked, int):
+            return checked
+        workers = _workers(args, checked["options"].get("population"))
+        if args.repair:
+            from gpdsl.evolution.repair import repair
+
+            fixed = _guarded(target, args, lambda: repair(
+                target, workers=workers, executor=args.executor, progress=progress))
+            if isinstance(fixed, int):
+                return fixed
+            for f in fixed:
+                _say(args, f"repaired {target / f.path} ({f.problem})")
+            if not fixed:
+                _say(args, "nothing to repair: every file is what its checkpoint records")
+        done = _finished(target)
+        total = args.generations or checked["options"].get("generations")
+        if done is not None and isinstance(total, int) and done + 1 >= total:
+            _say(args, f"{target} has finished all {done + 1} generations; evolve it further "
+                       f"with: gpdsl evolve --resume {target} --generations {2 * (done + 1)}")
+        else:
+            _say(args, f"continuing {target}")
+        result = _guarded(target, args, lambda: resume(
+            target, generations=args.generations, workers=workers, executor=args.executor,
+            progress=progress))
+        if isinstance(result, int):
+            return result
         return _finish(result, args, target)
     if args.file is None:
         parser.error("FILE required (or --resume DIR)")
-    creature = args.creature if args.creature is not None else _only_creature(args.file)
+    creature = _creature(args.file, args.creature)
     genome = args.genome or "tree"
     given = _given(args)
     if "elitism" not in given and "population" in given \
@@ -350,24 +503,55 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
     except ValueError as err:
         parser.error(_flags(err))
     seeds = _seeds(args.file, args.seed_controllers, creature)
+    # Every mistake in the program, its seeds and --out is found before the
+    # directory is named as being written.
+    from gpdsl.evolution.engine import check_out, prepare
+
+    setup = prepare(args.file, creature, genome, seeds)
     wanted = default_out(creature, genome, options.seed, numbered=False)
     target = Path(args.out) if args.out is not None else default_out(
         creature, genome, options.seed)
+    check_out(target)
+    checked = _guarded(target, args, lambda: _check_out_folder(target))
+    if isinstance(checked, int):
+        return checked
+    _warn(args, setup.creature, args.file)
+    workers = _workers(args, options.population)
     if args.out is None and target != wanted:
         _say(args, f"writing {target} ({wanted} holds an earlier run)")
     else:
         _say(args, f"writing {target}")
     try:
-        result = evolve(args.file, creature, genome, seed_controllers=seeds, out=target,
-                        workers=args.workers, executor=args.executor, progress=progress,
-                        options=options)
+        result = _guarded(target, args, lambda: evolve(
+            args.file, creature, genome, seed_controllers=seeds, out=target,
+            workers=workers, executor=args.executor, progress=progress, options=options))
     except ValueError as err:  # e.g. more seed controllers than the population holds
         if target.exists():
             raise
         parser.error(_flags(err))
-    except KeyboardInterrupt:
-        return _interrupted(target)
+    if isinstance(result, int):
+        return result
     return _finish(result, args, target)
+
+
+def _finished(target: Path) -> int | None:
+    """The last generation the run's checkpoint vouches for (None: none yet)."""
+    from gpdsl.evolution import rundir as R
+
+    checkpoint = R.read_checkpoint(target)
+    return None if checkpoint is None else int(checkpoint["generation"])
+
+
+def _warn(args: argparse.Namespace, creature: Any, path: str) -> None:
+    """gpdsl check's warnings about the creature (a spring that cannot bend a
+    joint, a creature nothing can move): evolution cannot fix those."""
+    from gpdsl.lint import creature_warnings
+    from gpdsl.syntax.parser import load
+
+    module = load(path)
+    body = module.creature(creature.name) or creature
+    for w in creature_warnings(body, module.filename, module.source):
+        _say(args, w.render())
 
 
 def _say(args: argparse.Namespace, text: str) -> None:

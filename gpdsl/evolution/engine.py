@@ -238,7 +238,8 @@ def default_out(creature: str, genome: str, seed: int, root: Path = Path("runs")
     return path
 
 
-def _check_out(out: Path) -> None:
+def check_out(out: Path) -> None:
+    """A clear error for an ``--out`` that holds a run or anything else."""
     if R.is_run(out):
         raise R.RunError("already holds a gpdsl run; continue it with --resume "
                          f"{out}, or choose another --out", str(out), 0, 0)
@@ -378,9 +379,16 @@ class _Run:
         self.best: dict[str, Any] | None = None
         # Digests of the genotypes strict checks confirmed valid (see confirm()).
         self.confirmed: set[bytes] = set()  # membership only, never iterated
-        # The manifest: the files the run started from, and each generation's.
-        self.inputs = M.build(rundir, -1)
+        # The manifest: the files the run started from (read when the first
+        # checkpoint is written), and each generation's.
+        self._inputs: dict[str, Any] | None = None
         self.generation_files: dict[str, Any] = {}
+
+    @property
+    def inputs(self) -> dict[str, Any]:
+        if self._inputs is None:
+            self._inputs = M.build(self.rundir, -1)
+        return self._inputs
 
     # -- evaluation ---------------------------------------------------------------
     def _lookup(self, key: bytes) -> Result | None:
@@ -477,7 +485,8 @@ class _Run:
             plain: Genotype = A.Controller("best", c.name, g0.assigns, g0.every)
         else:
             simple = plain = A.Sequence("best", c.name, g0.table, g0.codes, g0.every)
-        note = "simplified with gpdsl.simplify"
+        note = ("simplified with gpdsl.simplify" if isinstance(g0, A.Controller)
+                else "as evolved")
         if simple is not plain:
             # simplify is exact, so this always holds; checked so best.gp never lies.
             r = evaluate(c, simple, self.options.seconds)
@@ -620,7 +629,7 @@ def evolve(file: str | os.PathLike[str] | A.Module, creature: str, genome: str =
         raise ValueError(f"{len(setup.seeds)} seed controllers do not fit in a population "
                          f"of {opts.population}")
     target = Path(out) if out is not None else default_out(creature, genome, opts.seed)
-    _check_out(target)
+    check_out(target)
     evaluator = open_evaluator(setup.creature, opts.seconds, executor=executor,
                                workers=workers)
     reporter: Reporter = NullReporter()
@@ -764,7 +773,7 @@ def _resume(root: Path, generations: int | None, workers: int | None,
         if opts.generations != started.generations:
             run["options"] = opts.to_json()
             R.write_text(root / "run.json", R.dumps(run) + "\n")
-            state.inputs = M.build(root, -1)
+            state._inputs = M.build(root, -1)
         R.clean_stale(root, done)
         for name in ("generations.jsonl", "timing.jsonl"):
             lines = R.read_lines(root / name)

@@ -21,21 +21,34 @@ Work is sent in small batches (:func:`batch_size`) so per-task overhead (a
 pickled call, a Dask scheduler round trip) is paid once per few simulations,
 while batches stay small enough to keep every worker busy to the end of a
 generation and to move the progress bar smoothly.
+
+Faults, since evaluations are pure, cost time and never change a run: a pool
+process that dies (killed, out of memory) has its evaluations done again on a
+fresh pool (:class:`ProcessPool`; more than :data:`MAX_RESTARTS` deaths in a
+generation are an :class:`EvaluationError`), a Dask worker's are redone by Dask,
+a cluster left without workers is said after a few seconds and waited out, and
+a lost Dask scheduler is an :class:`EvaluationError`, which the CLI prints as
+one line with the command that continues the run. Pool processes die with the
+process that started them, even after ``kill -9``.
 """
 
 from __future__ import annotations
 
 import collections
 import concurrent.futures as cf
+import concurrent.futures.process
 import functools
+import logging
 import math
 import multiprocessing
 import os
 import socket
 import threading
+import time
 from collections.abc import Callable, Sequence
-from typing import Protocol
+from typing import Any, Protocol
 
+from gpdsl.console import check_stop
 from gpdsl.evolution.rundir import RunError
 from gpdsl.syntax import ast as A
 from gpdsl.syntax.wire import encode
@@ -43,7 +56,8 @@ from gpdsl.syntax.wire import encode
 __all__ = [
     "Result", "Evaluator", "InlineEvaluator", "ExecutorEvaluator", "open_evaluator",
     "evaluate_texts", "evaluate_wire", "usable_cpus", "batch_size", "parse_executor", "executor_label",
-    "connect_dask", "process_pool",
+    "connect_dask", "process_pool", "ProcessPool", "EvaluationError", "pool_size",
+    "MAX_RESTARTS",
 ]
 
 #: (fitness, invalid) of one evaluation: ``invalid`` is None for a valid one, else
@@ -148,26 +162,136 @@ def forget_compiled() -> None:
     clear_cache()
 
 
-def _ignore_sigint() -> None:
-    # Ctrl-C is the parent's to handle (it shuts the pool down); workers killed by
-    # it mid-task would only print tracebacks.
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
 def _evaluate_asts(creature: A.Creature, genotypes: Sequence[A.Controller | A.Sequence],
                    seconds: float | None, strict: bool = False) -> list[Result]:
     from gpdsl.world.simulate import evaluate
 
     out: list[Result] = []
     for g in genotypes:
+        check_stop()  # Ctrl-C, SIGTERM: stop before, never inside pymunk
         r = evaluate(creature, g, seconds, strict=strict)
         out.append((r.fitness, r.invalid))
     return out
 
 
+# --- worker processes -----------------------------------------------------------------
+
+#: Notices of the evaluators (a worker replaced, no Dask workers): warnings of
+#: the ``gpdsl`` logger, which the progress display prints (gpdsl.evolution.progress).
+_log = logging.getLogger("gpdsl.evolution")
+
+
+def _worker_init(parent: Any) -> None:
+    """Initializer of every pool process. Ctrl-C and SIGTERM are the parent's to
+    handle (it shuts the pool down; sent to the whole process group they would
+    otherwise kill the workers mid-task, and the parent would see a broken pool).
+    And the worker dies with its parent: ``parent`` is the reading end of a pipe
+    whose only writing end the parent holds, so it reads end-of-file the moment
+    the parent is gone, even after ``kill -9`` (see :class:`ProcessPool`)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True,
+                     name="gpdsl-parent-watch").start()
+
+
+def _exit_with_parent(parent: Any) -> None:
+    try:
+        parent.recv_bytes()  # nothing is ever sent: this returns when the parent is gone
+    except (EOFError, OSError):
+        pass
+    os._exit(1)
+
+
+class ProcessPool(cf.Executor):
+    """A pool of processes for evaluations that replaces itself when one of them
+    dies (killed, out of memory): a :class:`~concurrent.futures.ProcessPoolExecutor`
+    is broken for good then, and every call in flight fails with
+    :class:`~concurrent.futures.process.BrokenProcessPool`. The evaluator submits
+    the lost calls again (evaluations are pure, so the run does not change) and
+    the next ``submit`` starts a fresh pool; :class:`ExecutorEvaluator` bounds the
+    retries.
+
+    The processes are started with *spawn* (a fork would copy the parent's
+    threads and locks, the progress bar's among them), ignore SIGINT and SIGTERM,
+    and exit when this process does, however it ends: each watches a pipe that
+    only this process can write to (:func:`_worker_init`). Without that, a parent
+    killed with ``kill -9`` left its workers (blocked reading their task queue,
+    whose writing end they hold themselves) and multiprocessing's resource
+    tracker alive forever, holding the parent's stdout and stderr open.
+    """
+
+    def __init__(self, workers: int) -> None:
+        self._max_workers = workers
+        self._context = multiprocessing.get_context("spawn")
+        self._lock = threading.Lock()
+        self._closed = False
+        #: Pools started to replace a broken one.
+        self.restarts = 0
+        self._start()
+
+    def _start(self) -> None:
+        # The reading end stays open here too: processes start on demand and
+        # each gets a copy of it when it starts.
+        self._reader, self._writer = self._context.Pipe(duplex=False)
+        self._pool = cf.ProcessPoolExecutor(max_workers=self._max_workers,
+                                            mp_context=self._context,
+                                            initializer=_worker_init,
+                                            initargs=(self._reader,))
+
+    def _close_pipe(self) -> None:
+        self._reader.close()
+        self._writer.close()
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> cf.Future[Any]:
+        with self._lock:
+            try:
+                return self._pool.submit(fn, *args, **kwargs)
+            except cf.process.BrokenProcessPool:
+                if self._closed:
+                    raise
+            # A process died: its pool is done for. Its other processes were
+            # terminated by the pool itself; start a fresh one.
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._close_pipe()
+            self.restarts += 1
+            self._start()
+            return self._pool.submit(fn, *args, **kwargs)
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        with self._lock:
+            self._closed = True
+            self._pool.shutdown(wait=wait, cancel_futures=cancel_futures)
+            if wait:  # the processes are gone; without wait they still need the pipe
+                self._close_pipe()
+
+
+def process_pool(workers: int) -> ProcessPool:
+    """A :class:`ProcessPool` of ``workers`` processes for evaluations."""
+    return ProcessPool(workers)
+
+
 # --- the parent side ----------------------------------------------------------------
+
+#: A generation whose pool processes died more often than this is an error.
+MAX_RESTARTS = 3
+#: How often a wait for results looks up (Ctrl-C, missing Dask workers), seconds.
+POLL = 0.5
+#: After this many seconds without a result, a wait checks for missing workers.
+QUIET = 3.0
+
+
+
+class EvaluationError(RuntimeError):
+    """Evaluations that cannot be finished: worker processes that keep dying, a
+    lost Dask scheduler. ``what`` happened, and ``fix`` says what to do before
+    the run is continued (the CLI adds how: ``gpdsl evolve --resume DIR``)."""
+
+    def __init__(self, what: str, fix: str) -> None:
+        super().__init__(f"{what}; {fix}")
+        self.what, self.fix = what, fix
+
 
 class Evaluator(Protocol):
     """Evaluates a batch of genotypes; results in the order given."""
@@ -200,11 +324,59 @@ class InlineEvaluator:
         for _, genotype in items:
             out.extend(_evaluate_asts(self.creature, (genotype,), self.seconds, strict))
             done(1)
+        check_stop()
         forget_compiled()
         return out
 
     def close(self) -> None:
         pass
+
+
+class _Dask:
+    """What the evaluator needs to know of a Dask client: whether it still has a
+    scheduler, and workers."""
+
+    def __init__(self, client: Any) -> None:
+        self.client = client
+        self.address = str(getattr(client.scheduler, "address", "") or "the scheduler")
+
+    def connected(self) -> bool:
+        return getattr(self.client, "status", "running") == "running"
+
+    def missing(self) -> str | None:
+        """A notice when the cluster has no workers (None: it has, or cannot say)."""
+        try:
+            workers = len(self.client.nthreads())
+        except Exception:  # noqa: BLE001 - no answer: the wait goes on, and will say more
+            return None
+        if workers:
+            return None
+        return (f"no Dask workers at {self.address}: waiting for workers to join "
+                f"(start one with: dask worker {self.address})")
+
+    def lost(self) -> EvaluationError:
+        if not self.connected():
+            return EvaluationError(f"lost the Dask scheduler at {self.address}",
+                                   "start it again")
+        return EvaluationError(f"the Dask scheduler at {self.address} cancelled an "
+                               "evaluation", "see its log")
+
+
+class _Deaths:
+    """The worker processes that died during one :meth:`ExecutorEvaluator.evaluate`:
+    broken executors caught, pools a :class:`ProcessPool` started afresh, and
+    how many of them were said."""
+
+    def __init__(self, executor: cf.Executor) -> None:
+        self.executor = executor
+        self.base: int | None = getattr(executor, "restarts", None)
+        self.caught = 0
+        self.said = 0
+
+    def restarts(self) -> int:
+        if self.base is None:
+            return 0
+        return int(getattr(self.executor, "restarts")) - self.base
 
 
 class ExecutorEvaluator:
@@ -230,6 +402,15 @@ class ExecutorEvaluator:
     because evaluation is pure, so the run does not change. A pool process
     left finishing a duplicate does so while this process breeds the next
     generation, and its progress count is dropped.
+
+    Faults: when a pool process dies, the batches it took with it (and every
+    other one in flight: the pool is broken) are evaluated again on a fresh pool
+    (:class:`ProcessPool`), up to :data:`MAX_RESTARTS` times per generation, then
+    an :class:`EvaluationError`. Results kept are the same whoever computed them.
+    A Dask worker that dies is Dask's to replace (it reruns the task); when the
+    cluster has no worker left, a notice says so after :data:`QUIET` seconds and
+    the wait goes on until one joins. A lost Dask scheduler is an
+    :class:`EvaluationError`.
     """
 
     def __init__(self, executor: cf.Executor, creature: A.Creature, seconds: float | None,
@@ -249,17 +430,23 @@ class ExecutorEvaluator:
         self._share = share
         self._max_batch = max_batch
         self._closer = closer
+        client = getattr(executor, "_client", None)
+        self._dask = _Dask(client) if type(executor).__name__ == "ClientExecutor" \
+            and client is not None else None
+        self._deaths: _Deaths | None = None
 
     def _submit(self, chunk: Sequence[tuple[str, A.Controller | A.Sequence]],
-                done: Callable[[int], None], claimed: Callable[[int], bool] | None = None,
-                index: int = -1, strict: bool = False) -> cf.Future[list[Result]]:
+                done: Callable[[int], None], claim: Callable[[int], bool], index: int,
+                strict: bool = False) -> cf.Future[list[Result]]:
         fut = self.executor.submit(evaluate_wire, self.creature_text, self.name,
                                    [encode(g) for _, g in chunk], self.seconds, strict)
+        self._count_deaths()
         n = len(chunk)
 
-        def finished(_: cf.Future[list[Result]]) -> None:
-            # The first of this process and the pool to finish a batch counts it.
-            if claimed is None or claimed(index):
+        def finished(f: cf.Future[list[Result]]) -> None:
+            # The first of this process and the pool to finish a batch counts it;
+            # a failed call counts nothing (it is submitted again).
+            if not f.cancelled() and f.exception() is None and claim(index):
                 done(n)
 
         fut.add_done_callback(finished)
@@ -267,24 +454,45 @@ class ExecutorEvaluator:
 
     def evaluate(self, items: Sequence[tuple[str, A.Controller | A.Sequence]],
                  done: Callable[[int], None], strict: bool = False) -> list[Result]:
+        check_stop()
         size = batch_size(len(items), self.workers, self._max_batch)
         batches = [items[i:i + size] for i in range(0, len(items), size)]
         results: list[list[Result] | None] = [None] * len(batches)
-        futures: dict[int, cf.Future[list[Result]]] = {}
-        try:
-            if not self._share:
-                for i, chunk in enumerate(batches):
-                    futures[i] = self._submit(chunk, done, strict=strict)
-            else:
-                self._share_work(batches, results, futures, done, strict)
-            for i, fut in futures.items():
-                if results[i] is None:
-                    results[i] = [(float(f), None if e is None else str(e))
-                                  for f, e in fut.result()]
-        except BaseException:
-            for fut in futures.values():
-                fut.cancel()
-            raise
+        counted: set[int] = set()
+        lock = threading.Lock()
+
+        def claim(i: int) -> bool:
+            """True for the first caller per batch (this thread or the pool's)."""
+            with lock:
+                first = i not in counted
+                counted.add(i)
+                return first
+
+        self._deaths = _Deaths(self.executor)
+        while True:
+            todo = [i for i, r in enumerate(results) if r is None]
+            futures: dict[int, cf.Future[list[Result]]] = {}
+            try:
+                if self._share:
+                    self._share_work(batches, todo, results, futures, claim, done, strict)
+                else:
+                    for i in todo:
+                        futures[i] = self._submit(batches[i], done, claim, i, strict)
+                self._collect(futures, results)
+                break
+            except cf.BrokenExecutor:
+                for fut in futures.values():
+                    fut.cancel()
+                self._keep_finished(futures, results)
+                # Killed with the process group (Ctrl-C, SIGTERM)? Then stop here.
+                check_stop()
+                self._count_deaths(caught=True)
+                # Again, what is left: a ProcessPool starts afresh at the next submit.
+            except BaseException:
+                for fut in futures.values():
+                    fut.cancel()
+                raise
+        check_stop()
         if self._share:
             forget_compiled()
         out = [r for batch in results for r in (batch or ())]
@@ -292,23 +500,90 @@ class ExecutorEvaluator:
             raise RuntimeError(f"executor returned {len(out)} results for {len(items)}")
         return out
 
+    def _count_deaths(self, caught: bool = False) -> None:
+        """Count a broken executor (``caught``) or a pool started afresh, say so,
+        and end the generation with an :class:`EvaluationError` past
+        :data:`MAX_RESTARTS`."""
+        deaths = self._deaths
+        if deaths is None:
+            return
+        if caught:
+            deaths.caught += 1
+        restarts = deaths.restarts()
+        n = max(deaths.caught, restarts)
+        if n > MAX_RESTARTS:
+            raise EvaluationError(f"worker processes died {n} times while evaluating one "
+                                  "generation", "find out what kills them (out of "
+                                  "memory? see dmesg)") from None
+        if restarts > deaths.said:  # a ProcessPool started afresh
+            deaths.said = restarts
+            _log.warning("a worker process died; its evaluations are done again on a "
+                         "fresh pool (the run does not change)")
+        elif caught and deaths.base is None:  # any other executor
+            _log.warning("a worker process died; its evaluations are submitted again")
+
+    def _result(self, fut: cf.Future[list[Result]]) -> list[Result]:
+        try:
+            got = fut.result()
+        except cf.CancelledError:
+            # Never cancelled here while waiting: the executor did it.
+            if self._dask is not None:
+                raise self._dask.lost() from None
+            raise EvaluationError(f"{self.description} cancelled an evaluation",
+                                  "see why") from None
+        except Exception as err:
+            if type(err).__name__ == "KilledWorker":  # Dask gave up on a task
+                raise EvaluationError(f"Dask workers died running one evaluation ({err})",
+                                      "find out what kills them (out of memory?)") from None
+            raise
+        return [(float(f), None if e is None else str(e)) for f, e in got]
+
+    def _keep_finished(self, futures: dict[int, cf.Future[list[Result]]],
+                       results: list[list[Result] | None]) -> None:
+        """The results of calls that finished before the pool broke."""
+        for i, fut in futures.items():
+            if results[i] is None and fut.done() and not fut.cancelled() \
+                    and fut.exception() is None:
+                results[i] = self._result(fut)
+
+    def _collect(self, futures: dict[int, cf.Future[list[Result]]],
+                 results: list[list[Result] | None]) -> None:
+        """Wait for the results not in yet, looking up every :data:`POLL` seconds:
+        for a signal (:func:`gpdsl.console.check_stop`) and, after :data:`QUIET`
+        seconds without a result, for a Dask cluster without workers (said once,
+        and again when they are back)."""
+        pending = {fut: i for i, fut in futures.items() if results[i] is None}
+        quiet_since = time.monotonic()
+        missing = False
+        while pending:
+            finished, _ = cf.wait(list(pending), timeout=POLL,
+                                  return_when=cf.FIRST_COMPLETED)
+            check_stop()
+            for fut in finished:
+                i = pending.pop(fut)
+                if results[i] is None:
+                    results[i] = self._result(fut)
+            if finished:
+                quiet_since = time.monotonic()
+                if missing:
+                    _log.warning("Dask workers are back: going on")
+                    missing = False
+            elif self._dask is not None and time.monotonic() - quiet_since >= QUIET:
+                text = self._dask.missing()
+                if text is not None and not missing:
+                    _log.warning(text)
+                missing = missing or text is not None
+                quiet_since = time.monotonic()
+
     def _share_work(self, batches: list[Sequence[tuple[str, A.Controller | A.Sequence]]],
-                    results: list[list[Result] | None],
+                    todo: list[int], results: list[list[Result] | None],
                     futures: dict[int, cf.Future[list[Result]]],
-                    done: Callable[[int], None], strict: bool = False) -> None:
+                    claim: Callable[[int], bool], done: Callable[[int], None],
+                    strict: bool = False) -> None:
         """Evaluate batches from the back here while the pool takes them from the
         front, then take over unfinished pool batches (see the class notes)."""
-        queue = collections.deque(range(len(batches)))
+        queue = collections.deque(todo)
         depth = IN_FLIGHT * max(1, self.workers - 1)
-        finished: set[int] = set()
-        lock = threading.Lock()
-
-        def claim(i: int) -> bool:
-            """True for the first caller per batch (this thread or the pool's)."""
-            with lock:
-                first = i not in finished
-                finished.add(i)
-                return first
 
         def top_up() -> None:
             while queue and sum(not f.done() for f in futures.values()) < depth:
@@ -359,6 +634,12 @@ def parse_executor(text: str) -> str:
     raise ValueError(f"unknown executor {text!r}; expected 'process' or dask://HOST:PORT")
 
 
+#: Dask's loggers that print tracebacks of their own when the scheduler goes
+#: away; the evaluator says it in one line instead (see EvaluationError).
+_DASK_LOGGERS = ("distributed.client", "distributed.core", "distributed.comm",
+                 "distributed.batched", "distributed.utils")
+
+
 def connect_dask(address: str) -> tuple[cf.Executor, int, str, Callable[[], None]]:
     """Connect to the Dask scheduler at ``address`` (``dask://HOST:PORT``): its
     executor, its worker threads, a description and a function that closes the
@@ -381,9 +662,26 @@ def connect_dask(address: str) -> tuple[cf.Executor, int, str, Callable[[], None
     except (OSError, TimeoutError) as err:
         raise RunError(f"cannot connect to the Dask scheduler at {tcp}: {err}",
                        address, 0, 0) from None
+    loggers = [logging.getLogger(name) for name in _DASK_LOGGERS]
+    levels = [log.level for log in loggers]
+    for log in loggers:
+        log.setLevel(logging.CRITICAL)
+
+    def close() -> None:
+        try:
+            if client.status == "running":
+                client.close()
+            else:  # the scheduler is gone: do not wait for it (20 s by default)
+                client.close(timeout=2)
+        except Exception:  # noqa: BLE001 - nothing left to close properly
+            pass
+        finally:
+            for log, level in zip(loggers, levels):
+                log.setLevel(level)
+
     threads = sum(client.nthreads().values())
     return (client.get_executor(pure=False), max(1, threads),
-            f"dask {tcp} ({threads} threads)", client.close)
+            f"dask {tcp} ({threads} threads)", close)
 
 
 def _dask(address: str, creature: A.Creature, seconds: float | None) -> ExecutorEvaluator:
@@ -392,13 +690,20 @@ def _dask(address: str, creature: A.Creature, seconds: float | None) -> Executor
                              owned=False, closer=closer)
 
 
-def process_pool(workers: int) -> cf.ProcessPoolExecutor:
-    """A pool of ``workers`` processes for evaluations: started with *spawn* (a
-    fork would copy the parent's threads and locks, the progress bar's among
-    them), ignoring Ctrl-C (the parent shuts it down)."""
-    return cf.ProcessPoolExecutor(max_workers=workers,
-                                  mp_context=multiprocessing.get_context("spawn"),
-                                  initializer=_ignore_sigint)
+def pool_size(workers: int, population: int) -> tuple[int, str | None]:
+    """The processes worth starting for ``--workers workers`` when a generation
+    has ``population`` individuals, and why it is fewer (None: it is not). More
+    processes than individuals would have nothing to do, more than the usable
+    CPUs would only share them, and each one costs a start (~0.3 s of a CPU:
+    ``--workers 1000`` for a population of 40 started 40 and took 18 s instead
+    of 1 s). Two are always allowed (this process and a pool of one)."""
+    cpus = max(2, usable_cpus())
+    limit = min(population, cpus)
+    if workers <= limit:
+        return workers, None
+    if population <= cpus:
+        return limit, "one per individual of a generation"
+    return limit, "the usable CPUs; more processes would only share them"
 
 
 def open_evaluator(creature: A.Creature, seconds: float | None, *,
@@ -407,9 +712,8 @@ def open_evaluator(creature: A.Creature, seconds: float | None, *,
     """The evaluator for ``executor``:
 
     * ``None`` or ``"process"``: ``workers`` processes (default:
-      :func:`usable_cpus`): this one and a pool of ``workers - 1``, started with
-      *spawn* (a fork would copy the parent's threads and locks, the progress
-      bar's among them); ``workers=1`` evaluates in this process only;
+      :func:`usable_cpus`): this one and a :class:`ProcessPool` of ``workers -
+      1``; ``workers=1`` evaluates in this process only;
     * ``"dask://HOST:PORT"``: the executor of a ``dask.distributed.Client``
       connected to that scheduler (its workers are the cluster's);
     * a :class:`concurrent.futures.Executor`: used as it is (``workers`` is then
@@ -443,4 +747,3 @@ def executor_label(executor: str | cf.Executor | None) -> str:
     if isinstance(executor, str):
         return executor
     return type(executor).__name__
-

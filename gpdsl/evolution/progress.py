@@ -5,13 +5,22 @@ with the evaluations per second of this generation and the best and mean
 fitness of the last finished one; when a generation is done its bar stays
 behind, with its own best and mean. Output goes to stderr, so a
 script can still read stdout. Nothing here affects the run's result.
+
+While a :class:`RichReporter` is open, the notices of the ``gpdsl`` logger (a
+worker process replaced, no Dask workers; see :mod:`gpdsl.evolution.executors`)
+are printed through its console, above the live bar instead of through it.
+Every generation's start and end also look for an interrupt a finaliser
+swallowed (:func:`gpdsl.console.check_stop`).
 """
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from typing import Any, Protocol
+
+from gpdsl.console import check_stop
 
 __all__ = ["Reporter", "NullReporter", "RichReporter"]
 
@@ -26,19 +35,34 @@ class Reporter(Protocol):
 
 class NullReporter:
     def start(self, generation: int, generations: int, size: int, hits: int) -> None:
-        pass
+        check_stop()
 
     def advance(self, n: int) -> None:
         pass
 
     def finish(self, stats: dict[str, Any], rate: float) -> None:
-        pass
+        check_stop()
 
     def message(self, text: str) -> None:
         pass
 
     def close(self) -> None:
         pass
+
+
+class _ConsoleHandler(logging.Handler):
+    """Log records as plain lines on a rich console (above its live display)."""
+
+    def __init__(self, console: Any) -> None:
+        super().__init__(logging.INFO)
+        self.console = console
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            self.console.print(record.getMessage(), markup=False, highlight=False,
+                               soft_wrap=True)
+        except Exception:  # noqa: BLE001 - a notice must never break a run
+            self.handleError(record)
 
 
 def _num(x: float) -> str:
@@ -68,6 +92,8 @@ class RichReporter:
             disable=not self.console.is_terminal,
         )
         self.progress.start()
+        self._handler = _ConsoleHandler(self.console)
+        logging.getLogger("gpdsl").addHandler(self._handler)
         self._task: Any = None
         self._lock = threading.Lock()
         self._done = 0
@@ -76,6 +102,7 @@ class RichReporter:
         self._mean = "-"
 
     def start(self, generation: int, generations: int, size: int, hits: int) -> None:
+        check_stop()
         with self._lock:
             if self._task is not None:
                 self.progress.remove_task(self._task)
@@ -105,9 +132,11 @@ class RichReporter:
             self.progress.console.print(self.progress.make_tasks_table([task]))
             self.progress.remove_task(self._task)
             self._task = None
+        check_stop()
 
     def message(self, text: str) -> None:
         self.progress.console.print(text)
 
     def close(self) -> None:
+        logging.getLogger("gpdsl").removeHandler(self._handler)
         self.progress.stop()

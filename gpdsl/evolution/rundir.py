@@ -184,6 +184,9 @@ def read_checkpoint(rundir: Path) -> dict[str, Any] | None:
     if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
         raise RunError(f"not a {CHECKPOINT_FORMAT} checkpoint", str(path), 0, 0)
     _need(data, "generation", int, path)
+    if data["generation"] < 0:
+        raise RunError(f"'generation' is {data['generation']}, not a finished generation "
+                       "(0 or more); the checkpoint is damaged", str(path), 0, 0)
     _need(data, "rng", dict, path)
     _need(data, "names", list, path)
     best = _need(data, "best", dict, path)

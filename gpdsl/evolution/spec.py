@@ -29,7 +29,7 @@ from gpdsl.errors import DslError
 from gpdsl.syntax import ast as A
 
 __all__ = ["PathError", "RunSpec", "Target", "resolve", "split_spec", "resolve_spec",
-           "run_seconds", "SPEC_HELP"]
+           "unknown", "run_seconds", "SPEC_HELP"]
 
 #: One sentence for every command's --help.
 SPEC_HELP = ("SPEC is FILE (its only controller), FILE:NAME, a run directory RUNDIR (its "
@@ -155,7 +155,7 @@ def _has_generation(rs: RunSpec) -> None:
     raise PathError(f"no generation {rs.generation} in {rs.rundir} ({have})", str(rs))
 
 
-def _unknown(name: str, kind: str, candidates: Any, where: str, typed: str) -> PathError:
+def unknown(name: str, kind: str, candidates: Any, where: str, typed: str) -> PathError:
     names = [d.name for d in candidates]
     close = difflib.get_close_matches(name, names, n=1)
     hint = f"; did you mean '{close[0]}'?" if close else ""
@@ -202,7 +202,7 @@ def resolve(spec: str, *, controller: str | None = None, creature: str | None = 
     if creature is not None:
         body = module.creature(creature)
         if body is None:
-            raise _unknown(creature, "creature", module.creatures, path,
+            raise unknown(creature, "creature", module.creatures, path,
                            f"--creature {creature}")
         ctls = tuple(c for c in ctls if c.creature == creature)
     if name is None:
@@ -226,7 +226,7 @@ def resolve(spec: str, *, controller: str | None = None, creature: str | None = 
             if isinstance(found, A.Creature):
                 raise PathError(f"'{name}' is a creature, not a controller; controllers "
                                 f"there: {_listing(module.controllers)}", typed)
-            raise _unknown(name, "controller", module.controllers, path, typed)
+            raise unknown(name, "controller", module.controllers, path, typed)
         decl = found
     body = module.creature(decl.creature)
     if creature is not None and decl.creature != creature:

@@ -4,11 +4,18 @@
 
     gpdsl experiment FILE.toml [--out DIR] [--workers N] [--executor ...]
                                [--parallel K] [--summary-only] [--no-audit] [-q]
+
+Starting it again continues it (finished runs are skipped, interrupted ones
+resumed), so every way it can stop says so in one line: Ctrl-C (exit 130),
+SIGTERM (exit 143), and the faults of the machine (a full disk, a read-only
+folder, worker processes that keep dying, a lost Dask scheduler: exit 1), each
+with what to do first.
 """
 
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 from typing import Any
 
@@ -76,17 +83,49 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         raise ExperimentError("gpdsl experiment needs scipy for its statistics: "
                               "pip install 'gpdsl[experiment]'", args.file) from None
     exp = load_experiment(args.file, args.out)
+    workers = args.workers
+    if workers is not None and args.executor in (None, "process"):
+        from gpdsl.evolution.executors import usable_cpus
+
+        cpus = max(2, usable_cpus())
+        if workers > cpus:
+            if not args.quiet:
+                print(f"note: --workers {workers}: using {cpus} (the usable CPUs; more "
+                      "processes would only share them)", file=sys.stderr)
+            workers = cpus
+    from gpdsl.console import (
+        exit_code, fault_line, interruption, interrupts_deferred, os_fault, quiet_notices,
+    )
+    from gpdsl.evolution.executors import EvaluationError
+
+    again = " ".join(["gpdsl", "experiment", shlex.quote(args.file)]
+                     + (["--out", shlex.quote(args.out)] if args.out else [])
+                     + (["--executor", args.executor]
+                        if args.executor not in (None, "process") else []))
     if not args.summary_only:
         reporter = NullGridReporter() if args.quiet else GridReporter()
         try:
-            run_grid(exp, workers=args.workers, executor=args.executor,
-                     parallel=args.parallel, reporter=reporter)
-        except KeyboardInterrupt:
-            print(f"interrupted; continue with: gpdsl experiment {args.file}"
-                  + (f" --out {args.out}" if args.out else ""), file=sys.stderr)
-            raise
-    summary = summarize(exp, audit=args.audit)
-    paths = write_summary(exp, summary)
+            with quiet_notices(args.quiet), interrupts_deferred():
+                run_grid(exp, workers=workers, executor=args.executor,
+                         parallel=args.parallel, reporter=reporter)
+        except KeyboardInterrupt as err:
+            print(f"{interruption(err)}; continue with: {again}", file=sys.stderr)
+            return exit_code(err)
+        except EvaluationError as err:
+            print(fault_line(err.what, err.fix, f"continue with: {again}"),
+                  file=sys.stderr)
+            return 1
+        except OSError as err:
+            print(fault_line(*os_fault(err, exp.out), f"continue with: {again}"),
+                  file=sys.stderr)
+            return 1
+    try:
+        summary = summarize(exp, audit=args.audit)
+        paths = write_summary(exp, summary)
+    except OSError as err:
+        print(fault_line(*os_fault(err, exp.out), f"continue with: {again} --summary-only"),
+              file=sys.stderr)
+        return 1
     if not args.quiet:
         for cell in summary["results"]:
             b = cell["best"]

@@ -116,6 +116,7 @@ class TreeWords:
                 parent = self.nodes[at[:-1]] if at else None
                 parens = parent is not None and P._needs_parens(parent, at[-1], gone)
                 self.dels.setdefault(at, []).append((gone, parens))
+        self._measure()
 
     # -- flat text, as pieces -------------------------------------------------------
     def eff(self, q: A.Path, inh: str | None) -> str | None:
@@ -138,7 +139,7 @@ class TreeWords:
              ) -> list[Piece]:
         out: list[Piece] = [] if not own_dels else self.gone(q)
         # Items: (text, style) pieces, or (path, parens, inherited style, None)
-        # nodes (explicit stack: below BREAK_DEPTH trees are only ever flat).
+        # nodes (an explicit stack: trees may be 10,000 levels deep).
         stack: list[Any] = [(q, parens, inh, None)]
         first = True
         while stack:
@@ -178,22 +179,66 @@ class TreeWords:
     def fits(self, indent: str, pieces: list[Piece], extra: int = 0) -> bool:
         return len(indent) + _width(pieces, self.markers) + extra <= self.width
 
-    def extra(self, prefix: list[Piece]) -> int:
-        """How much wider a prefix joined to a child's first line is than the
-        printer reckons (it measures the plain new text): marks and old labels."""
-        return _width(prefix, self.markers) - sum(len(t) for t, s in prefix if s != "del")
+    def _measure(self) -> None:
+        """Styles and flat widths of every node, once, bottom-up: ``own[q]`` is the
+        width of the node's own text (operator, keywords, leaf) and its children;
+        ``kid[q]`` adds what it carries as a child (its parentheses, the old text
+        of what left it). With marks, a sum of separately measured pieces is an
+        upper bound of their width together (adjacent runs of one style share
+        markers); with none it is exact, so the choices are the printer's."""
+        def w(pieces: list[Piece]) -> int:
+            return _width(pieces, self.markers)
+
+        self.style: dict[A.Path, str | None] = {}
+        order = list(self.nodes)  # pre-order: parents before children
+        for q in order:
+            parent = self.style.get(q[:-1]) if q else None
+            self.style[q] = self.eff(q, "move" if parent == "move" else None)
+        self.own: dict[A.Path, int] = {}
+        self.kid: dict[A.Path, int] = {}
+        for q in reversed(order):  # children before parents
+            node, s = self.nodes[q], self.style[q]
+            kids = [(*q, i) for i in range(len(node.children))]
+            if not kids:
+                own = w(self.label(q, P._leaf(node), s))
+            elif isinstance(node, A.If):
+                own = w([("if ", s)]) + w([(" then ", s)]) + w([(" else ", s)])
+            elif isinstance(node, A.Binary):
+                own = w(self.label(q, f" {node.op} ", s))
+            elif isinstance(node, A.Unary) and node.op in _PREFIX:
+                own = w(self.label(q, _PREFIX[node.op], s))
+            else:
+                own = w(self.label(q, node.op, s)) + w([("(", s)]) + w([(")", s)])
+            self.own[q] = own + sum(self.kid[k] for k in kids)
+            if q:
+                par = P._needs_parens(self.nodes[q[:-1]], q[-1], node)
+                self.kid[q] = self.wide(q, par, True)
+        self.heads = P._Widths(self.nodes[()])
+
+    def wide(self, q: A.Path, parens: bool, own_dels: bool) -> int:
+        """The flat width of the subtree at ``q`` (see :meth:`_measure`)."""
+        s = self.style[q]
+        w = self.own[q]
+        if parens:
+            w += _width([("(", s)], self.markers) + _width([(")", s)], self.markers)
+        if own_dels:
+            w += sum(_width([p], self.markers) for p in self.gone(q))
+        return w
 
     def gone_lines(self, q: A.Path, indent: str, extra: int = 0) -> list[Line]:
         """The old text of what left ``q``, on lines of its own: flat if it fits,
-        else in the printer's layout of the old subtree."""
+        else in the printer's layout of the old subtree; the first line starts
+        ``extra`` columns in (after a prefix the caller joins to it)."""
         out: list[Line] = []
-        mark = (4 if self.markers else 0) + extra  # the first line may get a prefix
+        mark = 4 if self.markers else 0
         for o, par in self.dels.get(q, ()):
             text = P._flat(o, par)
-            if len(indent) + len(text) + mark <= self.width:
+            col = len(indent) + (0 if out else extra)
+            if col + len(text) + mark <= self.width:
                 out.append((indent, [(text, "del")]))
                 continue
-            for ln in P._layout(o, indent, self.width - mark, P._Widths(o), par, 0):
+            for ln in P._layout(o, indent, self.width - mark, P._Widths(o), par,
+                                col=col):
                 body = ln.lstrip()
                 out.append((ln[:len(ln) - len(body)], [(body, "del")]))
         return out
@@ -203,98 +248,138 @@ class TreeWords:
         root = self.flat((), False, None)
         if self.fits(head, root):
             return [(P.INDENT, [(head.lstrip(), None), *root])]
-        return [(P.INDENT, [(head.strip(), None)]),
-                *self.layout((), P.INDENT * 2, False, 0, None)]
+        return [(P.INDENT, [(head.strip(), None)]), *self.layout((), P.INDENT * 2)]
 
-    def join(self, indent: str, prefix: list[Piece], lines: list[Line]) -> list[Line]:
-        """``prefix`` put before the first line, as the printer's ``lstrip`` does."""
-        return [(indent, [*prefix, *lines[0][1]]), *lines[1:]]
+    def layout(self, q: A.Path, indent: str, parens: bool = False) -> list[Line]:
+        """Lines printing the subtree at ``q`` from ``indent``, choice for choice as
+        ``printer._layout`` makes them (the same explicit stack of items: pieces
+        to append to the current line, a new line at an indent, a node to lay out
+        at the current column), measuring marked pieces instead of plain text."""
+        cap = P.max_indent(self.width)
+        step = len(P.INDENT)
+        lines: list[Line] = []
+        cur_indent, cur = indent, []  # the current line
+        # Items: ("text", pieces) | ("nl", indent) | ("lines", lines: the first
+        # joined to the current line) | ("node", path, indent, parens, own_dels)
+        stack: list[tuple[Any, ...]] = [("node", q, len(indent), parens, True)]
 
-    def layout(self, q: A.Path, indent: str, parens: bool, level: int, inh: str | None,
-               extra: int = 0, own_dels: bool = True) -> list[Line]:
-        """Lines printing the subtree at ``q`` from ``indent``, as ``printer._layout``
-        does; ``extra`` is what a prefix joined to the first line adds to it."""
-        node = self.nodes[q]
-        flat = self.flat(q, parens, inh, own_dels)
-        if self.fits(indent, flat, extra):
-            return [(indent, flat)]
-        if own_dels and q in self.dels:  # the old text first, then the new subtree
-            return [*self.gone_lines(q, indent, extra),
-                    *self.layout(q, indent, parens, level, inh, 0, False)]
-        if not node.children and q in self.updates:  # a relabelled leaf: old, then new
-            cut = next(i for i, (_, s) in enumerate(flat) if s == "del") + 1
-            return [(indent, flat[:cut]), (indent, flat[cut:])]
-        if level >= P.BREAK_DEPTH or not node.children:
-            return [(indent, flat)]
-        s = self.eff(q, inh)
-        kid_h = "move" if s == "move" else None
-        sub = indent + P.INDENT
-        if parens:
-            inner = self.layout(q, sub, False, level + 1, inh, 0, False)
-            return [(indent, [("(", s)]), *inner, (indent, [(")", s)])]
+        def col() -> int:
+            return len(cur_indent) + _width(cur, self.markers)
 
-        def child(i: int, at: str, prefix: list[Piece], more: int = 0) -> list[Line]:
-            k = self.nodes[(*q, i)]
-            return self.layout((*q, i), at, P._needs_parens(node, i, k), level + 1, kid_h,
-                               self.extra(prefix) + more)
-
-        if isinstance(node, A.If):
-            out: list[Line] = []
-            for word, i in (("if", 0), ("then", 1), ("else", 2)):
-                prefix = [(f"{word} ", s)]
-                lines = child(i, sub, prefix, extra if i == 0 else 0)
-                if len(lines) == 1:
-                    out.extend(self.join(indent, prefix, lines))
+        while stack:
+            item = stack.pop()
+            tag = item[0]
+            if tag == "text":
+                cur.extend(item[1])
+                continue
+            if tag == "nl":
+                lines.append((cur_indent, cur))
+                cur_indent, cur = " " * item[1], []
+                continue
+            if tag == "lines":
+                first, *rest = item[1]
+                cur.extend(first[1])
+                for ln in rest:
+                    lines.append((cur_indent, cur))
+                    cur_indent, cur = ln[0], list(ln[1])
+                continue
+            _, p, ind, par, own = item
+            node = self.nodes[p]
+            s = self.style[p]
+            at = col()
+            if at + self.wide(p, par, own) <= self.width:
+                cur.extend(self._flat_at(p, par, own))
+                continue
+            if own and p in self.dels:  # the old text first, then the new subtree
+                gone = self.gone_lines(p, " " * ind, at - ind)
+                stack += [("node", p, ind, par, False), ("nl", ind), ("lines", gone)]
+                continue
+            if not node.children and p in self.updates:  # a relabelled leaf: old, then new
+                flat = self._flat_at(p, par, own)
+                cut = next(i for i, (_, st) in enumerate(flat) if st == "del") + 1
+                stack += [("text", flat[cut:]), ("nl", ind), ("text", flat[:cut])]
+                continue
+            if not node.children and not par:
+                cur.extend(self._flat_at(p, par, own))
+                continue
+            sub = ind + step if ind + step <= cap else ind
+            seq: list[tuple[Any, ...]]
+            if par:
+                seq = [("text", [("(", s)]), ("nl", sub), ("node", p, sub, False, False),
+                       ("nl", ind), ("text", [(")", s)])]
+            elif isinstance(node, A.If):
+                seq = []
+                for word, i in (("if", 0), ("then", 1), ("else", 2)):
+                    k = (*p, i)
+                    pk = P._needs_parens(node, i, self.nodes[k])
+                    start = at if i == 0 else ind
+                    if i:
+                        seq.append(("nl", ind))
+                    prefix = [(f"{word} ", s)]
+                    if start + _width(prefix, self.markers) + self.kid[k] <= self.width:
+                        seq += [("text", prefix), ("node", k, sub, pk, True)]
+                    else:
+                        seq += [("text", [(word, s)]), ("nl", sub), ("node", k, sub, pk, True)]
+            elif isinstance(node, A.Binary) and P._BINARY_PREC[node.op] not in (P.CMP, P.POW):
+                seq = self.chain(p, ind, sub, at)
+            elif isinstance(node, A.Binary):  # comparison or power: two operands, op between
+                left, right = (*p, 0), (*p, 1)
+                seq = [("node", left, ind, P._needs_parens(node, 0, self.nodes[left]), True),
+                       ("nl", ind), ("text", [*self.label(p, node.op, s), (" ", s)]),
+                       ("node", right, sub, P._needs_parens(node, 1, self.nodes[right]), True)]
+            else:
+                assert isinstance(node, A.Unary)
+                k = (*p, 0)
+                pk = P._needs_parens(node, 0, self.nodes[k])
+                if node.op not in _PREFIX:  # a function call
+                    seq = [("text", [*self.label(p, node.op, s), ("(", s)]), ("nl", sub),
+                           ("node", k, sub, False, True), ("nl", ind), ("text", [(")", s)])]
                 else:
-                    out.append((indent, [(word, s)]))
-                    out.extend(lines)
-            return out
-        if isinstance(node, A.Binary) and P._BINARY_PREC[node.op] not in (P.CMP, P.POW):
-            return self.chain(q, indent, level, inh, extra)
-        if isinstance(node, A.Binary):  # comparison or power: two operands, op between
-            prefix = [*self.label(q, node.op, s), (" ", s)]
-            left = child(0, indent, [], extra)
-            right = child(1, sub, prefix)
-            return [*left, *self.join(indent, prefix, right)]
-        assert isinstance(node, A.Unary)
-        if node.op in _PREFIX:  # the printer keeps the operand at the same indent
-            prefix = self.label(q, _PREFIX[node.op], s)
-            return self.join(indent, prefix, child(0, indent, prefix, extra))
-        return [(indent, [*self.label(q, node.op, s), ("(", s)]),
-                *child(0, sub, []), (indent, [(")", s)])]
+                    prefix = self.label(p, _PREFIX[node.op], s)
+                    head = self.heads.head(self.nodes[k]) + (4 if self.markers else 0)
+                    if pk or at + _width(prefix, self.markers) + head <= self.width:
+                        seq = [("text", prefix), ("node", k, ind, pk, True)]
+                    else:  # the operand's first line would not fit: open a parenthesis
+                        seq = [("text", [*prefix, ("(", s)]), ("nl", sub),
+                               ("node", k, sub, False, True), ("nl", ind),
+                               ("text", [(")", s)])]
+            stack.extend(reversed(seq))
+        lines.append((cur_indent, cur))
+        return lines
 
-    def chain(self, q: A.Path, indent: str, level: int, inh: str | None, extra: int
-              ) -> list[Line]:
+    def _flat_at(self, q: A.Path, parens: bool, own_dels: bool) -> list[Piece]:
+        inh = "move" if q and self.style[q[:-1]] == "move" else None
+        return self.flat(q, parens, inh, own_dels)
+
+    def chain(self, q: A.Path, ind: int, sub: int, at: int) -> list[tuple[Any, ...]]:
         """A chain of one precedence (``a + b - c``), one operand a line; each
-        operator belongs to its own node of the left spine."""
+        operator belongs to its own node of the left spine, and what left an inner
+        spine node goes on lines of its own before the chain."""
         top = self.nodes[q]
         assert isinstance(top, A.Binary)
         prec = P._BINARY_PREC[top.op]
-        spine = [(q, self.eff(q, inh))]
+        spine = [q]
         while True:
-            p, s = spine[-1]
-            left = self.nodes[(*p, 0)]
+            left = self.nodes[(*spine[-1], 0)]
             if not (isinstance(left, A.Binary) and P._BINARY_PREC[left.op] == prec):
                 break
-            spine.append(((*p, 0), self.eff((*p, 0), "move" if s == "move" else None)))
-        out: list[Line] = []
-        for p, _ in spine[1:]:  # what left the inner spine nodes, before the chain
-            out.extend(self.gone_lines(p, indent, 0 if out else extra))
+            spine.append((*spine[-1], 0))
+        seq: list[tuple[Any, ...]] = []
+        for p in spine[1:]:
+            if p in self.dels:
+                extra = 0 if seq else at - ind  # the first joins the current line
+                seq += [("lines", self.gone_lines(p, " " * ind, extra)), ("nl", ind)]
         mins = P._child_mins(top)
-        deepest, s_deep = spine[-1]
-        first = (*deepest, 0)
-        out.extend(self.layout(first, indent, P._prec(self.nodes[first]) < mins[0], level + 1,
-                               "move" if s_deep == "move" else None, 0 if out else extra))
-        sub = indent + P.INDENT
-        for p, s in reversed(spine):
+        first = (*spine[-1], 0)
+        seq.append(("node", first, ind, P._prec(self.nodes[first]) < mins[0], True))
+        for p in reversed(spine):
             node = self.nodes[p]
             assert isinstance(node, A.Binary)
-            prefix = [*self.label(p, node.op, s), (" ", s)]
             k = (*p, 1)
-            lines = self.layout(k, sub, P._prec(self.nodes[k]) < mins[1], level + 1,
-                                "move" if s == "move" else None, self.extra(prefix))
-            out.extend(self.join(indent, prefix, lines))
-        return out
+            seq += [("nl", ind), ("text", [*self.label(p, node.op, self.style[p]),
+                                           (" ", self.style[p])]),
+                    ("node", k, sub, P._prec(self.nodes[k]) < mins[1], True)]
+        return seq
 
 
 def sequence_lines(table: A.OpTable, old: tuple[int, ...], new: tuple[int, ...],

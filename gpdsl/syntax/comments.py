@@ -4,7 +4,8 @@ gpdsl has no string literals, so every ``#`` starts a comment and a regular
 expression finds them all. Each comment is attached to a node by line:
 
 * an end-of-line comment goes with the statement (or declaration) that ends on
-  its line, or with the declaration whose header ``{`` is on its line;
+  its line, or with the declaration whose header's ``{`` is on its line (a
+  header may span lines);
 * a whole-line comment goes with the next statement in the same block, or, when
   nothing follows in the block, before the block's closing ``}``; before a
   declaration it goes with that declaration, after the last one with the file;
@@ -15,6 +16,7 @@ Comments are kept in fields that take no part in equality.
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import re
 from typing import Any
@@ -69,7 +71,30 @@ def _statements(decl: A.Decl) -> tuple[Any, ...]:
     return ()
 
 
+_BRACE = re.compile(r"#[^\n]*|\{")
+
+
+def _header_lines(decls: tuple[A.Decl, ...], text: str) -> list[int]:
+    """The line of each declaration's opening ``{`` (a header may span lines)."""
+    starts = [0, *(m.end() for m in re.finditer("\n", text))]
+    out = []
+    for decl in decls:
+        line, _, _ = _span(decl)
+        if not line or decl.pos is None or line > len(starts):
+            out.append(line)
+            continue
+        off = starts[line - 1] + decl.pos.column - 1
+        m = _BRACE.search(text, off)
+        while m is not None and m.group() != "{":
+            m = _BRACE.search(text, m.end())
+        out.append(line + text.count("\n", off, m.start()) if m else line)
+    return out
+
+
 def attach_comments(module: A.Module, text: str) -> A.Module:
+    """``module`` with every comment of ``text`` attached (see the module notes).
+    Linear in the number of comments and statements: both are in source order,
+    so each comment finds its declaration and statement by bisection."""
     comments = find_comments(text)
     if not comments:
         return module
@@ -77,46 +102,36 @@ def attach_comments(module: A.Module, text: str) -> A.Module:
     dslots = [_Slots() for _ in decls]
     sslots = [[_Slots() for _ in _statements(d)] for d in decls]
     closing: list[str] = []
+    spans = [_span(d) for d in decls]
+    d_starts = [s[0] for s in spans]
+    headers = _header_lines(decls, text)
+    s_ends = [[_span(st)[1] for st in _statements(d)] for d in decls]
     for line, col, eol, body in comments:
-        placed = False
-        for di, decl in enumerate(decls):
-            d_start, d_end, d_end_col = _span(decl)
-            if not (d_start <= line <= d_end):
-                continue
+        di = bisect.bisect_right(d_starts, line) - 1
+        if di >= 0 and line <= spans[di][1]:
+            d_start, d_end, d_end_col = spans[di]
+            ends = s_ends[di]
+            si = bisect.bisect_left(ends, line)  # the first statement ending at or after it
             if line == d_end and col >= d_end_col and eol:
                 dslots[di].trailing = body
-                placed = True
-                break
-            stmts = _statements(decl)
-            if eol and line == d_start and dslots[di].header is None and not any(
-                _span(st)[1] == line for st in stmts
+            elif eol and line == headers[di] and dslots[di].header is None and not (
+                si < len(ends) and ends[si] == line
             ):
                 dslots[di].header = body
-                placed = True
-                break
-            for si, st in enumerate(stmts):
-                s_start, s_end, _ = _span(st)
-                if eol and s_end == line:
+            elif si < len(ends):
+                # At the end of a statement's last line, inside a multi-line
+                # statement, or just before one.
+                if eol and ends[si] == line:
                     sslots[di][si].trailing = body
-                    placed = True
-                elif s_start <= line <= s_end or s_start > line:
-                    # Inside a multi-line statement, or just before one.
+                else:
                     sslots[di][si].leading.append(body)
-                    placed = True
-                if placed:
-                    break
-            if not placed:
+            else:
                 dslots[di].closing.append(body)
-                placed = True
-            break
-        if placed:
             continue
-        for di, decl in enumerate(decls):
-            if _span(decl)[0] > line:
-                dslots[di].leading.append(body)
-                placed = True
-                break
-        if not placed:
+        nxt = di + 1
+        if nxt < len(decls):
+            dslots[nxt].leading.append(body)
+        else:
             closing.append(body)
 
     new_decls = []

@@ -229,6 +229,15 @@ class OpTable:
     """
 
     commands: tuple[Command, ...]
+    #: (component, state) -> code, so resolving a command is a lookup, not a search
+    _codes: dict[tuple[str, str], int] = field(
+        default_factory=dict, init=False, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        codes: dict[tuple[str, str], int] = {}
+        for i, c in enumerate(self.commands):
+            codes.setdefault((c.component, c.state), i)
+        object.__setattr__(self, "_codes", codes)
 
     @classmethod
     def of(cls, creature: Creature) -> OpTable:
@@ -249,10 +258,7 @@ class OpTable:
         return code if 0 <= code < len(self.commands) else len(self.commands)
 
     def code(self, component: str, state: str) -> int | None:
-        for i, c in enumerate(self.commands):
-            if c.component == component and c.state == state:
-                return i
-        return None
+        return self._codes.get((component, state))
 
     def name(self, code: int) -> str:
         return str(self.commands[code]) if 0 <= code < len(self.commands) else "nop"

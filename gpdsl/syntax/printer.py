@@ -8,11 +8,30 @@ CPython's ``ast.unparse`` does: each node has a precedence and each child slot
 a minimum; a child below its slot's minimum is parenthesised. Numbers print with
 ``repr`` (exact round-trip, ``100.0`` stays a float, ``-0.0`` keeps its sign).
 
-Layout is a small Wadler-style choice per node: print a subtree flat if it fits
-in the remaining width, otherwise break it at its top level (``if``/``then``/
-``else`` on their own lines, a chain of ``+``/``-``/``and``/... one operand a
-line) and try again one level down. Below :data:`BREAK_DEPTH` levels subtrees
-print flat, so deep trees cost linear time and no recursion.
+Layout is a small Wadler-style choice per node, made once, top-down, at the
+column where the node starts: print the subtree flat if it fits in what is left
+of the line, otherwise break it at its top level (``if``/``then``/``else`` on
+their own lines, a chain of ``+``/``-``/``and``/... one operand a line, a call
+or parenthesised operand as ``f(`` ... ``)``) and decide again one level down.
+Every word joined in front of a child (``if ``, ``then ``, ``else ``,
+``not ``, ``-``, ``+ ``...) is counted; a ``not``/``-`` whose operand cannot
+start on its line opens parentheses (``not (``, ``-(``) instead.
+
+**The width is a guarantee.** No line is longer than ``width`` unless it holds a
+single item that is too long for any line: a number or a sensor reading such as
+``elevation(b)`` (after at most the operator that joins it to the line before),
+or, in a declaration, one word (a name, or a number with the ``(`` ``,`` ``)``
+stuck to it). Comments are kept as written and do not count.
+
+**Deep trees.** Indentation grows four spaces a level up to :func:`max_indent`
+(half the width, rounded down to a multiple of four) and then stays there: the
+levels below hang at that column. Lines so still fit however deep a tree is
+(10,000 levels print, one level or a few a line), and printing takes linear
+time and no recursion: the layout runs on an explicit stack.
+
+Declarations wrap too: a creature part, a declaration header or a sequence that
+does not fit continues on lines indented two levels (a part's options, a
+header's ``for``/``every``), greedily, whole options first.
 """
 
 from __future__ import annotations
@@ -22,11 +41,18 @@ from collections.abc import Iterable
 
 from gpdsl.syntax import ast as A
 
-__all__ = ["format", "format_expr", "WIDTH", "BREAK_DEPTH"]
+__all__ = ["format", "format_expr", "WIDTH", "INDENT", "max_indent"]
 
 WIDTH = 88
-BREAK_DEPTH = 24
 INDENT = "    "
+#: Continuation lines of a part or a header: two levels in.
+CONTINUE = INDENT * 2
+
+
+def max_indent(width: int) -> int:
+    """The deepest indentation (in columns) of a ``width``-wide layout: half the
+    width, rounded down to a multiple of the indent; deeper levels hang there."""
+    return len(INDENT) * (width // (2 * len(INDENT)))
 
 # Precedence, loosest first (mirrors the grammar's strata).
 IF, OR, XOR, AND, NOT, CMP, SUM, PROD, UNARY, POW, ATOM = range(11)
@@ -133,31 +159,48 @@ def _flat(node: A.Expr, parens: bool = False) -> str:
 
 
 class _Widths:
-    """Flat width of every subtree, computed once bottom-up."""
+    """Flat width of every subtree and the width of its shortest possible first
+    line when broken (its *head*), computed once bottom-up."""
 
     def __init__(self, tree: A.Expr) -> None:
         self.width: dict[int, int] = {}
+        self.heads: dict[int, int] = {}
 
         def step(node: A.Expr, kids: list[int]) -> int:
             if not kids:
-                w = len(_leaf(node))
+                w = h = len(_leaf(node))
             else:
                 w = sum(kids) + sum(
                     2 for i, k in enumerate(node.children) if _needs_parens(node, i, k)
                 )
                 if isinstance(node, A.If):
                     w += len("if ") + len(" then ") + len(" else ")
+                    h = len("if")
                 elif isinstance(node, A.Binary):
                     w += len(node.op) + 2
+                    left = node.left
+                    h = 1 if _needs_parens(node, 0, left) else self.heads[id(left)]
                 elif isinstance(node, A.Unary):
                     w += {"not": 4, "-": 1}.get(node.op, len(node.op) + 2)
+                    # "not (" / "-(" at worst, "sin(": the rest goes below.
+                    h = len(_PREFIX.get(node.op, node.op)) + 1
+                else:  # pragma: no cover - every node kind is above
+                    h = w
             self.width[id(node)] = w
+            self.heads[id(node)] = h
             return w
 
         A.fold(tree, step)
 
     def __call__(self, node: A.Expr) -> int:
         return self.width[id(node)]
+
+    def head(self, node: A.Expr) -> int:
+        return self.heads[id(node)]
+
+
+#: The unary operators printed as a prefix, not called like a function.
+_PREFIX = {"not": "not ", "-": "-"}
 
 
 def _chain(node: A.Binary) -> tuple[list[A.Expr], list[str]]:
@@ -183,62 +226,89 @@ def _needs_parens_in_chain(node: A.Binary, p: int) -> bool:
     return p in (CMP, POW)
 
 
+class _NewLine(int):
+    """A layout item: start a new line indented this many columns."""
+
+
 def _layout(node: A.Expr, indent: str, width: int, widths: _Widths, parens: bool,
-            level: int) -> list[str]:
-    """Lines (with indentation) printing ``node`` starting at ``indent``."""
-    extra = 2 if parens else 0
-    if len(indent) + widths(node) + extra <= width or level >= BREAK_DEPTH or not node.children:
-        return [indent + _flat(node, parens)]
-    if parens:
-        inner = _layout(node, indent + INDENT, width, widths, False, level + 1)
-        return [indent + "(", *inner, indent + ")"]
-    sub = indent + INDENT
+            level: int = 0, col: int | None = None) -> list[str]:
+    """Lines (with indentation) printing ``node`` starting at ``indent``; with
+    ``col``, the first line's text is laid out to start at that column (after
+    whatever the caller puts before it) and is returned after ``indent`` too.
 
-    def child(k: A.Expr, i: int, parent: A.Expr, at: str) -> list[str]:
-        return _layout(k, at, width, widths, _needs_parens(parent, i, k), level + 1)
-
-    if isinstance(node, A.If):
-        out: list[str] = []
-        for word, i in (("if", 0), ("then", 1), ("else", 2)):
-            k = node.children[i]
-            lines = child(k, i, node, sub)
-            if len(lines) == 1:
-                out.append(f"{indent}{word} {lines[0].lstrip()}")
-            else:
-                out.append(f"{indent}{word}")
-                out.extend(lines)
-        return out
-    if isinstance(node, A.Binary) and _BINARY_PREC[node.op] not in (CMP, POW):
-        operands, ops = _chain(node)
-        out = []
-        first = operands[0]
-        out.extend(_layout(first, indent, width, widths,
-                           _prec(first) < _child_mins(node)[0], level + 1))
-        min_right = _child_mins(node)[1]
-        for op, k in zip(ops, operands[1:]):
-            lines = _layout(k, sub, width, widths, _prec(k) < min_right, level + 1)
-            out.append(f"{indent}{op} {lines[0].lstrip()}")
-            out.extend(lines[1:])
-        return out
-    if isinstance(node, A.Binary):  # comparison or power: two operands, op between
-        left = child(node.left, 0, node, indent)
-        right = child(node.right, 1, node, sub)
-        return [*left, f"{indent}{node.op} {right[0].lstrip()}", *right[1:]]
-    assert isinstance(node, A.Unary)
-    if node.op in ("not", "-"):
-        (k,) = node.children
-        lines = child(k, 0, node, indent)
-        prefix = "not " if node.op == "not" else "-"
-        if len(lines) > 1 and lines[0].strip() == "(":
-            return [f"{indent}{prefix}(", *lines[1:]]
-        return [f"{indent}{prefix}{lines[0].lstrip()}", *lines[1:]]
-    (k,) = node.children
-    return [f"{indent}{node.op}(", *child(k, 0, node, sub), f"{indent})"]
+    One pass over an explicit stack of items: text to append to the current
+    line, a :class:`_NewLine`, or a node to lay out at the current column with
+    the indentation its continuation lines take. (``level`` is unused; it is
+    kept for callers written against the old signature.)
+    """
+    cap = max_indent(width)
+    step = len(INDENT)
+    lines: list[str] = []
+    cur: list[str] = [indent]
+    col = len(indent) if col is None else col
+    stack: list[object] = [(node, len(indent), parens)]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, str):
+            cur.append(item)
+            col += len(item)
+            continue
+        if isinstance(item, _NewLine):
+            lines.append("".join(cur))
+            cur, col = [" " * item], int(item)
+            continue
+        n, ind, par = item  # type: ignore[misc]
+        if col + widths(n) + (2 if par else 0) <= width or (not n.children and not par):
+            flat = _flat(n, par)
+            cur.append(flat)
+            col += len(flat)
+            continue
+        sub = _NewLine(ind + step if ind + step <= cap else ind)
+        here = _NewLine(ind)
+        seq: list[object]
+        if par:
+            seq = ["(", sub, (n, sub, False), here, ")"]
+        elif isinstance(n, A.If):
+            seq = []
+            for word, i in (("if", 0), ("then", 1), ("else", 2)):
+                k = n.children[i]
+                pk = _needs_parens(n, i, k)
+                at = col if i == 0 else ind
+                if i:
+                    seq.append(here)
+                if at + len(word) + 1 + widths(k) + (2 if pk else 0) <= width:
+                    seq += [word + " ", (k, sub, pk)]
+                else:
+                    seq += [word, sub, (k, sub, pk)]
+        elif isinstance(n, A.Binary) and _BINARY_PREC[n.op] not in (CMP, POW):
+            operands, ops = _chain(n)
+            mins = _child_mins(n)
+            first = operands[0]
+            seq = [(first, ind, _prec(first) < mins[0])]
+            for op, k in zip(ops, operands[1:]):
+                seq += [here, op + " ", (k, sub, _prec(k) < mins[1])]
+        elif isinstance(n, A.Binary):  # comparison or power: two operands, op between
+            seq = [(n.left, ind, _needs_parens(n, 0, n.left)), here, n.op + " ",
+                   (n.right, sub, _needs_parens(n, 1, n.right))]
+        else:
+            assert isinstance(n, A.Unary)
+            (k,) = n.children
+            pk = _needs_parens(n, 0, k)
+            prefix = _PREFIX.get(n.op)
+            if prefix is None:  # a function call
+                seq = [n.op + "(", sub, (k, sub, False), here, ")"]
+            elif pk or col + len(prefix) + widths.head(k) <= width:
+                seq = [prefix, (k, ind, pk)]  # the operand goes on at the same indent
+            else:  # the operand's first line would not fit: open a parenthesis
+                seq = [prefix + "(", sub, (k, sub, False), here, ")"]
+        stack.extend(reversed(seq))
+    lines.append("".join(cur))
+    return lines
 
 
 def format_expr(tree: A.Expr, width: int = WIDTH, indent: str = "") -> str:
     """One expression, broken across lines if it does not fit in ``width``."""
-    return "\n".join(_layout(tree, indent, width, _Widths(tree), False, 0))
+    return "\n".join(_layout(tree, indent, width, _Widths(tree), False))
 
 
 # --- declarations ------------------------------------------------------------------------
@@ -251,50 +321,102 @@ def _point(p: A.Point) -> str:
     return f"{p.bone}.{p.where}"
 
 
-def _part(p: A.Part) -> str:
+def _fill(units: list[list[str]], indent: str, width: int, cont: str = CONTINUE
+          ) -> list[str]:
+    """Words, grouped in units (a keyword and its values), filled greedily into
+    lines: the first at ``indent``, the rest at ``cont``. A unit goes whole on the
+    current line if it fits, else whole on the next; one too long for a line of
+    its own is filled word by word."""
+    lines: list[str] = []
+    cur, fresh = indent, True  # fresh: nothing on the current line yet
+
+    def fits(text: str) -> bool:
+        return len(cur) + (0 if fresh else 1) + len(text) <= width
+
+    def newline() -> None:
+        nonlocal cur, fresh
+        lines.append(cur)
+        cur, fresh = cont, True
+
+    def put(text: str) -> None:
+        nonlocal cur, fresh
+        cur += text if fresh else " " + text
+        fresh = False
+
+    for unit in units:
+        text = " ".join(unit)
+        if fits(text):
+            put(text)
+        elif not fresh and len(cont) + len(text) <= width:
+            newline()
+            put(text)
+        else:  # too long for a line of its own: word by word
+            for word in unit:
+                if not fresh and not fits(word):
+                    newline()
+                put(word)
+    lines.append(cur)
+    return lines
+
+
+def _part_units(p: A.Part) -> list[list[str]]:
+    """The words of a part, grouped: name, points or coordinates, each option."""
+    def opt(key: str, *values: float) -> list[str]:
+        return [key, *(_n(v) for v in values)]
+
+    def coord(xy: tuple[float, float]) -> list[str]:
+        return [f"({_n(xy[0])},", f"{_n(xy[1])})"]
+
     if isinstance(p, A.Bone):
-        s = f"bone {p.name} ({_n(p.start[0])}, {_n(p.start[1])}) -> ({_n(p.end[0])}, {_n(p.end[1])})"
-        for key in ("mass", "radius", "friction"):
-            v = getattr(p, key)
-            if v is not None:
-                s += f" {key} {_n(v)}"
-        return s
+        units = [["bone", p.name], coord(p.start), ["->", *coord(p.end)]]
+        units += [opt(k, getattr(p, k)) for k in ("mass", "radius", "friction")
+                  if getattr(p, k) is not None]
+        return units
     if isinstance(p, A.Joint):
-        s = f"joint {p.name} {_point(p.a)} {_point(p.b)}"
+        units = [["joint", p.name], [_point(p.a)], [_point(p.b)]]
         if p.limit is not None:
-            s += f" limit {_n(p.limit[0])} {_n(p.limit[1])}"
-        return s
+            units.append(opt("limit", *p.limit))
+        return units
     if isinstance(p, A.Spring):
-        s = f"spring {p.name} {_point(p.a)} {_point(p.b)}"
+        units = [["spring", p.name], [_point(p.a)], [_point(p.b)]]
         if p.stiffness is not None:
-            s += f" stiffness {_n(p.stiffness)}"
+            units.append(opt("stiffness", p.stiffness))
         if p.damping is not None:
-            s += f" damping {_n(p.damping)}"
+            units.append(opt("damping", p.damping))
         if p.lengths is not None:
-            s += " lengths " + " ".join(_n(v) for v in p.lengths)
-        return s
+            units.append(opt("lengths", *p.lengths))
+        return units
     if isinstance(p, A.Claw):
-        return f"claw {p.name} {_point(p.at)}"
+        return [["claw", p.name], [_point(p.at)]]
     if isinstance(p, A.AngularSpring):
-        s = f"angular {p.name} {p.joint}"
+        units = [["angular", p.name], [p.joint]]
         if p.angles is not None:
-            s += " angles " + " ".join(_n(v) for v in p.angles)
+            units.append(opt("angles", *p.angles))
         if p.stiffness is not None:
-            s += f" stiffness {_n(p.stiffness)}"
+            units.append(opt("stiffness", p.stiffness))
         if p.damping is not None:
-            s += f" damping {_n(p.damping)}"
-        return s
+            units.append(opt("damping", p.damping))
+        return units
     if isinstance(p, A.Motor):
-        s = f"motor {p.name} {p.joint}"
+        units = [["motor", p.name], [p.joint]]
         if p.speed is not None:
-            s += f" speed {_n(p.speed)}"
+            units.append(opt("speed", p.speed))
         if p.torque is not None:
-            s += f" torque {_n(p.torque)}"
-        return s
+            units.append(opt("torque", p.torque))
+        return units
     if isinstance(p, A.Setting):
-        key = "floor friction" if p.key == "floor_friction" else p.key
-        return f"{key} {_n(p.value)}"
+        key = ["floor", "friction"] if p.key == "floor_friction" else [p.key]
+        return [[*key, _n(p.value)]]
     raise TypeError(f"not a creature part: {p!r}")
+
+
+def _part(p: A.Part) -> str:
+    """A part on one line."""
+    return " ".join(" ".join(u) for u in _part_units(p))
+
+
+def _part_lines(p: A.Part, width: int, indent: str = INDENT) -> list[str]:
+    return _fill(_part_units(p), indent, width)
 
 
 def _with_comments(stmt: A._Stmt, lines: list[str], indent: str) -> list[str]:
@@ -310,41 +432,40 @@ def _assign(a: A.Assign, width: int, indent: str = INDENT) -> list[str]:
     widths = _Widths(a.expr)
     if len(head) + widths(a.expr) <= width:
         return [head + _flat(a.expr)]
-    lines = _layout(a.expr, indent + INDENT, width, widths, False, 0)
+    lines = _layout(a.expr, indent + INDENT, width, widths, False)
     return [head.rstrip(), *lines]
 
 
-def _header(decl: A.Decl) -> str:
+def _header_units(decl: A.Decl) -> list[list[str]]:
     if isinstance(decl, A.Creature):
-        return f"creature {decl.name} {{"
+        return [["creature", decl.name], ["{"]]
     kw = "controller" if isinstance(decl, A.Controller) else "sequence"
-    every = f" every {_n(decl.every)}" if decl.every is not None else ""
-    return f"{kw} {decl.name} for {decl.creature}{every} {{"
+    units = [[kw, decl.name], ["for", decl.creature]]
+    if decl.every is not None:
+        units.append(["every", _n(decl.every)])
+    return [*units, ["{"]]
+
+
+def _header(decl: A.Decl) -> str:
+    """A declaration's header on one line."""
+    return " ".join(" ".join(u) for u in _header_units(decl))
 
 
 def _decl(decl: A.Decl, width: int) -> list[str]:
-    head = _header(decl)
-    if decl.header:
-        head += "  " + decl.header
     lines = [c for c in decl.leading]
-    lines.append(head)
+    head = _fill(_header_units(decl), "", width)
+    if decl.header:
+        head[-1] += "  " + decl.header
+    lines.extend(head)
     if isinstance(decl, A.Creature):
         for p in decl.body:
-            lines.extend(_with_comments(p, [INDENT + _part(p)], INDENT))
+            lines.extend(_with_comments(p, _part_lines(p, width), INDENT))
     elif isinstance(decl, A.Controller):
         for a in decl.assigns:
             lines.extend(_with_comments(a, _assign(a, width), INDENT))
-    else:
-        cur = ""
-        for code in decl.codes:
-            word = decl.table.name(code)
-            if cur and len(INDENT) + len(cur) + 1 + len(word) > width:
-                lines.append(INDENT + cur)
-                cur = word
-            else:
-                cur = f"{cur} {word}" if cur else word
-        if cur:
-            lines.append(INDENT + cur)
+    elif decl.codes:
+        words = [[decl.table.name(code)] for code in decl.codes]
+        lines.extend(_fill(words, INDENT, width, cont=INDENT))
     lines.extend(INDENT + c for c in decl.closing)
     lines.append("}" + ("  " + decl.trailing if decl.trailing else ""))
     return lines
@@ -365,7 +486,7 @@ def format(node: object, width: int = WIDTH) -> str:
         return format_expr(node, width)
     if isinstance(node, (A.Bone, A.Joint, A.Spring, A.Claw, A.AngularSpring, A.Motor,
                          A.Setting)):
-        return _part(node)
+        return "\n".join(_part_lines(node, width, indent=""))
     raise TypeError(f"cannot format {type(node).__name__}")
 
 
