@@ -150,7 +150,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     with signals_handled():
         try:
             parser = build_parser()
-            args = parser.parse_args(argv)
+            given = sys.argv[1:] if argv is None else list(argv)
+            if not given:  # `gpdsl` alone: what it can do, not just "COMMAND required"
+                parser.print_help(sys.stderr)
+                return 2
+            args = parser.parse_args(given)
             return int(args.func(args) or 0)
         except DslError as err:
             report(err)

@@ -15,6 +15,7 @@ component exactly one tree of its root type:
 
 from __future__ import annotations
 
+import difflib
 import math
 from collections.abc import Iterable
 
@@ -49,9 +50,11 @@ class _Errors:
 
     def raise_if_any(self) -> None:
         if self.found:
-            first = self.found[0]
-            first.others = self.found[1:]
-            raise first
+            # In file order, as a reader goes through the file (the checker
+            # visits creatures before the controllers that use them).
+            found = sorted(self.found, key=lambda e: (e.line, e.column))
+            found[0].others = found[1:]
+            raise found[0]
 
 
 def _kind_name(part: object) -> str:
@@ -318,8 +321,10 @@ def _check_controller(ctl: A.Controller | A.Sequence, creature: A.Creature,
                         "not an active component; expected a spring, claw, angular spring "
                         "or motor", a.pos)
             else:
+                close = difflib.get_close_matches(a.target, list(active), n=1)
                 err.add(f"creature '{creature.name}' has no active component '{a.target}'"
-                        + (f"; expected one of {', '.join(active)}" if active else ""), a.pos)
+                        + (f"; did you mean '{close[0]}'?" if close else "")
+                        + (f" (expected one of {', '.join(active)})" if active else ""), a.pos)
             _check_expr(a.expr, creature, err, a.pos, tables)
             continue
         if a.target in seen:

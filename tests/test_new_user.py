@@ -203,3 +203,10 @@ def test_report_takes_every_spec(folder: Path) -> None:
     proc = gpdsl(folder, "report", "r@1:nobody")
     assert proc.returncode == 1 and "no individual 'nobody' in generation 1" in proc.stderr
     assert not list(folder.glob("r-gen1-nobody*"))
+
+
+def test_gpdsl_alone_lists_the_commands(tmp_path: Path) -> None:
+    proc = gpdsl(tmp_path)
+    assert proc.returncode == 2
+    for command in ("check", "fmt", "run", "play", "diff", "report", "evolve", "experiment"):
+        assert command in proc.stderr

@@ -125,7 +125,8 @@ def test_sequences_are_lists_of_integer_opcodes() -> None:
 @pytest.mark.parametrize(
     "body, message, col",
     [
-        ("s.grip", "spring 's' has no state 'grip'; expected one of contract, relax, stretch", 20),
+        ("s.grip", "spring 's' has no state 'grip' (its states: contract, relax, stretch)", 20),
+        ("s.strech", "spring 's' has no state 'strech'; did you mean 'stretch'?", 20),
         ("a.contract", "'a' is not an active component of creature 'c'", 20),
         ("nop t.relax", "'t' is not an active component", 24),
     ],
@@ -135,6 +136,16 @@ def test_sequence_commands_are_resolved(body: str, message: str, col: int) -> No
         gpdsl.parse(HEAD + f"sequence q for c {{ {body} }}")
     assert message in info.value.message
     assert (info.value.line, info.value.column) == (7, col)
+
+
+def test_every_bad_command_of_every_sequence_is_reported_in_file_order() -> None:
+    text = HEAD + "sequence q for c { s.grip nop s.strech }\nsequence r for c { a.contract }"
+    with pytest.raises(DslTypeError) as info:
+        gpdsl.parse(text)
+    found = [(e.line, e.column, e.message.split(";")[0].split(" (")[0]) for e in info.value.errors]
+    assert found == [(7, 20, "spring 's' has no state 'grip'"),
+                     (7, 31, "spring 's' has no state 'strech'"),
+                     (8, 20, "'a' is not an active component of creature 'c'")]
 
 
 def test_sequence_for_unknown_creature() -> None:

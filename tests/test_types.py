@@ -81,7 +81,10 @@ def test_expression_type_errors(front: str, fore: str, line: int, col: int, mess
         ("    front = 1.0\n    fore = true\n    bend = 0.0\n", 11, 1,
          "controller 'k' gives no tree for motor 'drive'"),
         ("    front = 1.0\n    fore = true\n    bend = 0.0\n    drive = 0.0\n    tail = 1.0\n",
-         16, 5, "creature 'worm' has no active component 'tail'; expected one of front, fore, bend, drive"),
+         16, 5, "creature 'worm' has no active component 'tail' (expected one of front, fore, bend, "
+         "drive)"),
+        ("    front = 1.0\n    fore = true\n    bend = 0.0\n    drive = 0.0\n    bnd = 1.0\n",
+         16, 5, "creature 'worm' has no active component 'bnd'; did you mean 'bend'?"),
         ("    front = 1.0\n    fore = true\n    bend = 0.0\n    drive = 0.0\n    head = 1.0\n",
          16, 5, "'head' is a bone of creature 'worm', not an active component"),
     ],
@@ -227,3 +230,14 @@ def test_errors_in_many_trees_are_all_reported_once() -> None:
     errs = info.value.errors
     assert len(errs) == 50
     assert all(e.source_line.strip().startswith(f"s{i} = angle(b{i})") for i, e in enumerate(errs))
+
+
+def test_errors_are_reported_in_file_order() -> None:
+    # The checker finds a missing component after the assignments it has read,
+    # and used to print the header's error last (lines 14, 15, then 11).
+    text = WORM + ("\ncontroller k for worm {\n    front = angle(nothing)\n"
+                   "    fore = contact(nowhere)\n    bend = 0.0\n}\n")
+    with pytest.raises(DslTypeError) as info:
+        gpdsl.check(gpdsl.parse(text))
+    lines = [e.line for e in info.value.errors]
+    assert len(lines) == 3 and lines == sorted(lines), lines

@@ -24,6 +24,7 @@ subnormal ``5e-324``, which prints back as itself).
 from __future__ import annotations
 
 import contextlib
+import difflib
 import functools
 import gc
 import hashlib
@@ -749,9 +750,12 @@ def _parse(text: str, filename: str) -> A.Module:
 
 
 def _resolve_sequences(items: list, filename: str, text: str) -> list[A.Decl]:
+    """Sequences' commands to op-codes. Every bad command of every sequence is
+    reported at once, in file order, as the checker reports its errors."""
     creatures = {d.name: d for d in items if isinstance(d, A.Creature)}
     tables: dict[str, A.OpTable] = {}  # one per creature, however many sequences
     decls: list[A.Decl] = []
+    errors: list[DslTypeError] = []
     for d in items:
         if not (isinstance(d, tuple) and d[0] == "sequence"):
             decls.append(d)
@@ -759,10 +763,13 @@ def _resolve_sequences(items: list, filename: str, text: str) -> list[A.Decl]:
         _, name, cname, every, commands, pos, cpos = d
         creature = creatures.get(cname)
         if creature is None:
-            raise DslTypeError.at(
-                f"unknown creature '{cname}' (a sequence's creature must be declared in the same file)",
-                cpos, filename, text,
-            )
+            close = difflib.get_close_matches(cname, list(creatures), n=1)
+            errors.append(DslTypeError.at(
+                f"unknown creature '{cname}'"
+                + (f"; did you mean '{close[0]}'?" if close else "")
+                + " (a sequence's creature must be declared in the same file)",
+                cpos, filename, text))
+            continue
         if cname not in tables:
             tables[cname] = A.OpTable.of(creature)
         table = tables[cname]
@@ -774,17 +781,30 @@ def _resolve_sequences(items: list, filename: str, text: str) -> list[A.Decl]:
             comp, state, cmd_pos = cmd
             code = table.code(comp, state)
             if code is None:
-                parts = {c.component: c.kind for c in table.commands}
-                if comp in parts:
-                    states = ", ".join(A.STATES[parts[comp]])
-                    msg = f"{parts[comp]} '{comp}' has no state '{state}'; expected one of {states}"
-                else:
-                    msg = (f"'{comp}' is not an active component of creature '{cname}'"
-                           + (f"; expected one of {', '.join(sorted(parts))}" if parts else ""))
-                raise DslTypeError.at(msg, cmd_pos, filename, text)
+                errors.append(DslTypeError.at(_bad_command(table, cname, comp, state),
+                                              cmd_pos, filename, text))
+                continue
             codes.append(code)
         decls.append(A.Sequence(name, cname, table, tuple(codes), every, pos=pos))
+    if errors:
+        errors.sort(key=lambda e: (e.line, e.column))
+        errors[0].others = errors[1:]
+        raise errors[0]
     return decls
+
+
+def _bad_command(table: A.OpTable, cname: str, comp: str, state: str) -> str:
+    parts = {c.component: c.kind for c in table.commands}
+    if comp in parts:
+        states = A.STATES[parts[comp]]
+        close = difflib.get_close_matches(state, list(states), n=1)
+        return (f"{parts[comp]} '{comp}' has no state '{state}'"
+                + (f"; did you mean '{close[0]}'?" if close else "")
+                + f" (its states: {', '.join(states)})")
+    close = difflib.get_close_matches(comp, sorted(parts), n=1)
+    return (f"'{comp}' is not an active component of creature '{cname}'"
+            + (f"; did you mean '{close[0]}'?" if close else "")
+            + (f" (expected one of {', '.join(sorted(parts))})" if parts else ""))
 
 
 def load(path: str | os.PathLike[str]) -> A.Module:
