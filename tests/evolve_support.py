@@ -59,3 +59,59 @@ def assert_same_run(a: Path, b: Path) -> None:
     assert sorted(sa) == sorted(sb)
     differ = [name for name in sa if sa[name] != sb[name]]
     assert not differ, f"files differ: {differ}"
+
+
+class Crash(Exception):
+    """Raised from an on_generation hook to stop a run as a crash would."""
+
+
+def crash_after(generation: int) -> Any:
+    """An on_generation hook that crashes the run after ``generation``."""
+    def hook(stats: dict) -> None:
+        if stats["generation"] == generation:
+            raise Crash
+    return hook
+
+
+def children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid`` (Linux /proc)."""
+    found = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            stat = Path(f"/proc/{entry}/stat").read_text()
+        except OSError:
+            continue
+        if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+            found.append(int(entry))
+    return found
+
+
+def cmdline(pid: int) -> str:
+    """A process's command line, or "" when it is gone."""
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+    except OSError:
+        return ""
+
+
+def checkpointed(out: Path) -> int:
+    """The generation ``out``'s checkpoint vouches for (-1: none yet)."""
+    import json
+
+    try:
+        return json.loads((out / "checkpoint.json").read_text())["generation"]
+    except (OSError, ValueError, KeyError):
+        return -1
+
+
+def wait_for_checkpoint(proc: Any, out: Path, generation: int) -> None:
+    """Wait until the running ``proc`` has checkpointed ``generation``."""
+    import time
+
+    deadline = time.monotonic() + 120
+    while checkpointed(out) < generation:
+        assert proc.poll() is None, proc.communicate()[1]
+        assert time.monotonic() < deadline, "the run made no progress"
+        time.sleep(0.002)

@@ -17,20 +17,11 @@ import pytest
 
 from gpdsl.evolution import rundir as R
 from gpdsl.evolution.engine import evolve, resume
-from tests.evolve_support import ROOT, assert_same_run, snapshot, write_program
+from tests.evolve_support import (
+    ROOT, assert_same_run, crash_after, snapshot, write_program, Crash,
+)
 
 OPTIONS: dict[str, Any] = {"population": 12, "generations": 6, "seed": 11}
-
-
-class _Crash(Exception):
-    pass
-
-
-def _crash_after(generation: int):
-    def hook(stats: dict) -> None:
-        if stats["generation"] == generation:
-            raise _Crash
-    return hook
 
 
 @pytest.fixture(scope="module")
@@ -43,15 +34,15 @@ def reference(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     return program, out
 
 
-@pytest.mark.parametrize("crash_after", [0, 2, 4])
+@pytest.mark.parametrize("generation", [0, 2, 4])
 def test_resume_after_a_crash_ends_identical(reference: tuple[Path, Path], tmp_path: Path,
-                                            crash_after: int) -> None:
+                                            generation: int) -> None:
     program, expected = reference
     out = tmp_path / "run"
-    with pytest.raises(_Crash):
+    with pytest.raises(Crash):
         evolve(str(program), "walker", "tree", out=out, workers=1,
-               on_generation=_crash_after(crash_after), **OPTIONS)
-    assert json.loads((out / "checkpoint.json").read_text())["generation"] == crash_after
+               on_generation=crash_after(generation), **OPTIONS)
+    assert json.loads((out / "checkpoint.json").read_text())["generation"] == generation
     result = resume(out, workers=1)
     assert result.generations == OPTIONS["generations"]
     assert_same_run(out, expected)
@@ -63,9 +54,9 @@ def test_resume_repairs_what_a_kill_leaves_behind(reference: tuple[Path, Path],
     torn population file, lineage and statistics lines ahead of the checkpoint."""
     program, expected = reference
     out = tmp_path / "run"
-    with pytest.raises(_Crash):
+    with pytest.raises(Crash):
         evolve(str(program), "walker", "tree", out=out, workers=1,
-               on_generation=_crash_after(2), **OPTIONS)
+               on_generation=crash_after(2), **OPTIONS)
     (out / f"{R.TMP_PREFIX}abc.tmp").write_text("half a checkpoint")
     (out / "population" / f"{R.TMP_PREFIX}x.tmp").write_text("# fitness: 1")
     R.population_path(out, 3).write_text("# fitness: 1.0\ncontroller g0003i0000 for wal")
@@ -80,9 +71,9 @@ def test_killed_before_the_first_generation_restarts_from_scratch(
         reference: tuple[Path, Path], tmp_path: Path) -> None:
     program, expected = reference
     out = tmp_path / "run"
-    with pytest.raises(_Crash):
+    with pytest.raises(Crash):
         evolve(str(program), "walker", "tree", out=out, workers=1,
-               on_generation=_crash_after(0), **OPTIONS)
+               on_generation=crash_after(0), **OPTIONS)
     for name in ("checkpoint.json", "best.gp", "generations.jsonl", "timing.jsonl"):
         (out / name).unlink()
     R.population_path(out, 0).unlink()
@@ -102,9 +93,9 @@ def test_a_complete_run_resumes_to_itself_and_can_be_extended(
     direct = tmp_path / "direct"
     evolve(str(program), "walker", "tree", out=direct, workers=1, **longer)
     extended = tmp_path / "extended"
-    with pytest.raises(_Crash):
+    with pytest.raises(Crash):
         evolve(str(program), "walker", "tree", out=extended, workers=1,
-               on_generation=_crash_after(OPTIONS["generations"] - 1), **OPTIONS)
+               on_generation=crash_after(OPTIONS["generations"] - 1), **OPTIONS)
     resume(extended, workers=1, generations=longer["generations"])
     assert_same_run(extended, direct)
     with pytest.raises(R.RunError, match="would undo"):
@@ -169,9 +160,9 @@ def test_a_bad_checkpoint_is_an_error_that_changes_nothing(reference: tuple[Path
                                                            tmp_path: Path) -> None:
     program, _ = reference
     out = tmp_path / "run"
-    with pytest.raises(_Crash):
+    with pytest.raises(Crash):
         evolve(str(program), "walker", "tree", out=out, workers=1,
-               on_generation=_crash_after(1), **OPTIONS)
+               on_generation=crash_after(1), **OPTIONS)
     (out / f"{R.TMP_PREFIX}left.tmp").write_text("debris")
     checkpoint = json.loads((out / "checkpoint.json").read_text())
     for broken in ({**checkpoint, "rng": {"bit_generator": "MT19937", "state": {}}},

@@ -29,7 +29,10 @@ import pytest
 from gpdsl.cli import main
 from gpdsl.evolution import rundir as R
 from gpdsl.evolution.engine import evolve
-from tests.evolve_support import ROOT, assert_same_run, snapshot, write_program
+from tests.evolve_support import (
+    ROOT, assert_same_run, checkpointed, children, cmdline, snapshot, wait_for_checkpoint,
+    write_program,
+)
 
 #: A run of about a second in this process: 12 generations of 10 two-second walkers.
 OPTIONS = {"population": 10, "generations": 12, "seed": 5}
@@ -59,21 +62,6 @@ def _gpdsl(args: list[str], **kw) -> subprocess.CompletedProcess:
     return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
 
 
-def _checkpointed(out: Path) -> int:
-    try:
-        return json.loads((out / "checkpoint.json").read_text())["generation"]
-    except (OSError, ValueError, KeyError):
-        return -1
-
-
-def _wait_for_checkpoint(proc: subprocess.Popen, out: Path, generation: int) -> None:
-    deadline = time.monotonic() + 120
-    while _checkpointed(out) < generation:
-        assert proc.poll() is None, proc.communicate()[1]
-        assert time.monotonic() < deadline, "the run made no progress"
-        time.sleep(0.002)
-
-
 def _one_line(err: str, start: str) -> str:
     """The one line of ``err`` that starts with ``start``; no traceback anywhere."""
     assert "Traceback" not in err and "Exception ignored" not in err, err
@@ -90,29 +78,9 @@ def _resume_identical(out: Path, expected: Path, *extra: str) -> None:
 
 # --- processes (Linux /proc) ------------------------------------------------------------
 
-def _children(pid: int) -> list[int]:
-    found = []
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
-        try:
-            stat = Path(f"/proc/{entry}/stat").read_text()
-        except OSError:
-            continue
-        if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
-            found.append(int(entry))
-    return found
-
-
-def _cmdline(pid: int) -> str:
-    try:
-        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
-    except OSError:
-        return ""
-
 
 def _pool_workers(pid: int) -> list[int]:
-    return [c for c in _children(pid) if "spawn_main" in _cmdline(c)]
+    return [c for c in children(pid) if "spawn_main" in cmdline(c)]
 
 
 needs_proc = pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs Linux /proc")
@@ -172,7 +140,7 @@ def test_a_full_disk_is_one_line_and_the_run_resumes_identical(reference, tmp_pa
         assert proc.returncode == 1, proc.stderr
         line = _one_line(proc.stderr, head)
         assert line.endswith(f"; {fix} and continue with: gpdsl evolve --resume {out}"), line
-        done = _checkpointed(out)
+        done = checkpointed(out)
         assert 0 <= done < OPTIONS["generations"] - 1, proc.stderr
         R.read_checkpoint(out)  # valid
         if mounted:  # free space
@@ -226,7 +194,7 @@ def test_a_run_folder_turned_read_only_is_one_line_and_resumes_identical(
     out = (tmp_path / "run").resolve()
     proc = _start(["evolve", str(program), *ARGS, "--workers", "1", "--out", str(out), "-q"])
     try:
-        _wait_for_checkpoint(proc, out, 1)
+        wait_for_checkpoint(proc, out, 1)
         with _ReadOnly(out) as ro:
             _, err = proc.communicate(timeout=120)
             assert proc.returncode == 1, err
@@ -305,7 +273,7 @@ def test_a_killed_pool_worker_is_replaced_and_the_run_is_unchanged(reference,
     out = tmp_path / "run"
     proc = _start(["evolve", str(program), *ARGS, "--workers", "2", "--out", str(out)])
     try:
-        _wait_for_checkpoint(proc, out, random.randrange(0, 3))
+        wait_for_checkpoint(proc, out, random.randrange(0, 3))
         time.sleep(random.uniform(0.0, 0.03))
         workers = _pool_workers(proc.pid)
         assert workers, "no pool worker to kill"
@@ -428,7 +396,7 @@ def test_a_lost_dask_scheduler_is_one_line_and_the_run_resumes(reference, cluste
     proc = _start(["evolve", str(program), *ARGS, "--executor", cluster.executor,
                    "--out", str(out)])
     try:
-        _wait_for_checkpoint(proc, out, 1)
+        wait_for_checkpoint(proc, out, 1)
         os.killpg(cluster.scheduler.pid, signal.SIGKILL)
         _, err = proc.communicate(timeout=120)
     finally:
@@ -456,7 +424,7 @@ def test_a_dask_cluster_without_workers_is_said_and_waited_out(reference, cluste
     reader = threading.Thread(target=lambda: lines.extend(proc.stderr), daemon=True)
     reader.start()
     try:
-        _wait_for_checkpoint(proc, out, 1)
+        wait_for_checkpoint(proc, out, 1)
         os.killpg(first.pid, signal.SIGKILL)
         first.wait()
         said = f"no Dask workers at {cluster.address}: waiting for workers to join"

@@ -27,23 +27,14 @@ from gpdsl.evolution.engine import evolve, finish_creation, resume
 from gpdsl.evolution.lock import LOCK_NAME
 from gpdsl.evolution.repair import repair
 from gpdsl.syntax.parser import parse
-from tests.evolve_support import ROOT, assert_same_run, snapshot, write_program
+from tests.evolve_support import (
+    ROOT, assert_same_run, crash_after, snapshot, write_program, Crash,
+)
 
 OPTIONS: dict[str, Any] = {"population": 6, "generations": 5, "seed": 7}
 FLAGS = ["--creature", "walker", "--genome", "tree", "--population", "6",
          "--generations", "5", "--seed", "7"]
 CRASH_AFTER = 3  # the checkpoint the damaged runs stop at
-
-
-class _Crash(Exception):
-    pass
-
-
-def _crash_after(generation: int):
-    def hook(stats: dict) -> None:
-        if stats["generation"] == generation:
-            raise _Crash
-    return hook
 
 
 @pytest.fixture(scope="module")
@@ -61,9 +52,9 @@ def stopped(reference: tuple[Path, Path], tmp_path_factory: pytest.TempPathFacto
     """The same run stopped after generation CRASH_AFTER's checkpoint."""
     program, _ = reference
     out = tmp_path_factory.mktemp("stopped") / "run"
-    with pytest.raises(_Crash):
+    with pytest.raises(Crash):
         evolve(str(program), "walker", "tree", out=out, workers=1,
-               on_generation=_crash_after(CRASH_AFTER), **OPTIONS)
+               on_generation=crash_after(CRASH_AFTER), **OPTIONS)
     return out
 
 
@@ -301,12 +292,12 @@ def test_best_written_before_its_checkpoint_is_accepted(
 
     def write_text(path: Path, text: str) -> None:
         if path.name == "checkpoint.json" and f'"generation": {improved},' in text:
-            raise _Crash
+            raise Crash
         real(path, text)
 
     monkeypatch.setattr(R, "write_text", write_text)
     out = tmp_path / "run"
-    with pytest.raises(_Crash):
+    with pytest.raises(Crash):
         evolve(str(program), "walker", "tree", out=out, workers=1, **OPTIONS)
     monkeypatch.undo()
     assert f"(generation {improved}, " in (out / "best.gp").read_text()
@@ -337,11 +328,11 @@ def test_an_extension_killed_before_its_checkpoint_resumes(
     def write_text(path: Path, text: str) -> None:
         real(path, text)
         if path.name == "run.json":
-            raise _Crash
+            raise Crash
 
     monkeypatch.setattr(R, "write_text", write_text)
     longer = OPTIONS["generations"] + 2
-    with pytest.raises(_Crash):
+    with pytest.raises(Crash):
         resume(out, workers=1, generations=longer)
     monkeypatch.undo()
     assert json.loads((out / "run.json").read_text())["options"]["generations"] == longer

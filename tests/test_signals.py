@@ -21,7 +21,10 @@ import pytest
 
 from gpdsl.evolution.engine import evolve
 from gpdsl.evolution.executors import usable_cpus
-from tests.evolve_support import ROOT, WALKER2, assert_same_run, write_program
+from tests.evolve_support import (
+    ROOT, WALKER2, assert_same_run, checkpointed, children, cmdline, wait_for_checkpoint,
+    write_program,
+)
 
 OPTIONS = {"population": 10, "generations": 12, "seed": 7}
 ARGS = ["--creature", "walker", "--genome", "tree", "--population", "10",
@@ -45,42 +48,6 @@ def _start(args: list[str], *, python: list[str] | None = None, **kw) -> subproc
     command = python or [sys.executable, "-m", "gpdsl.cli"]
     return subprocess.Popen([*command, *args], cwd=ROOT, env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True, **kw)
-
-
-def _checkpointed(out: Path) -> int:
-    try:
-        return json.loads((out / "checkpoint.json").read_text())["generation"]
-    except (OSError, ValueError, KeyError):
-        return -1
-
-
-def _wait_for_checkpoint(proc: subprocess.Popen, out: Path, generation: int) -> None:
-    deadline = time.monotonic() + 120
-    while _checkpointed(out) < generation:
-        assert proc.poll() is None, proc.communicate()[1]
-        assert time.monotonic() < deadline, "the run made no progress"
-        time.sleep(0.002)
-
-
-def _children(pid: int) -> list[int]:
-    found = []
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
-        try:
-            stat = Path(f"/proc/{entry}/stat").read_text()
-        except OSError:
-            continue
-        if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
-            found.append(int(entry))
-    return found
-
-
-def _cmdline(pid: int) -> str:
-    try:
-        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
-    except OSError:
-        return ""
 
 
 def _alive(pid: int) -> bool:
@@ -114,8 +81,8 @@ def _pool_started(proc: subprocess.Popen) -> list[int]:
     """The pool worker and resource tracker of ``proc``, once both run."""
     deadline = time.monotonic() + 60
     while True:
-        kids = _children(proc.pid)
-        kinds = [_cmdline(k) for k in kids]
+        kids = children(proc.pid)
+        kinds = [cmdline(k) for k in kids]
         if any("spawn_main" in k for k in kinds) and any("resource_tracker" in k
                                                          for k in kinds):
             return kids
@@ -134,14 +101,14 @@ def test_pool_workers_die_with_a_parent_killed_with_sigkill(reference, tmp_path:
                    "--out", str(out)])
     kids: list[int] = []
     try:
-        _wait_for_checkpoint(proc, out, 0)
+        wait_for_checkpoint(proc, out, 0)
         kids = _pool_started(proc)
         os.kill(proc.pid, signal.SIGKILL)
         t0 = time.monotonic()
         # Nothing holds the parent's stdout and stderr open any more: EOF.
         proc.communicate(timeout=15)
         assert time.monotonic() - t0 < 10
-        assert _wait_gone(kids, 10) == [], [_cmdline(k) for k in kids]
+        assert _wait_gone(kids, 10) == [], [cmdline(k) for k in kids]
     finally:
         _kill([*kids, proc.pid])
 
@@ -155,8 +122,8 @@ def test_sigterm_stops_a_run_like_ctrl_c(reference, tmp_path: Path, to: str) -> 
     proc = _start(["evolve", str(program), *ARGS, "--workers", "2", "--out", str(out)])
     kids: list[int] = []
     try:
-        _wait_for_checkpoint(proc, out, 1)
-        kids = _children(proc.pid)
+        wait_for_checkpoint(proc, out, 1)
+        kids = children(proc.pid)
         time.sleep(random.uniform(0.0, 0.05))
         if to == "the parent":
             os.kill(proc.pid, signal.SIGTERM)
@@ -222,7 +189,7 @@ def test_an_interrupt_swallowed_by_a_finaliser_still_stops_the_run(
     assert err.count(word) == 1, err
     assert f"{word}; continue with: gpdsl evolve --resume {out}" in err
     assert "Exception ignored" not in err and "Traceback" not in err, err
-    assert _checkpointed(out) < OPTIONS["generations"] - 1
+    assert checkpointed(out) < OPTIONS["generations"] - 1
     done = subprocess.run([sys.executable, "-m", "gpdsl.cli", "evolve", "--resume", str(out),
                            "-q"], cwd=ROOT, env={**os.environ, "PYTHONPATH": ROOT},
                           capture_output=True, text=True, timeout=300)
@@ -271,7 +238,7 @@ def test_workers_beyond_what_a_generation_can_use_are_capped_and_said(
                    str(out)])
     most = 0
     while proc.poll() is None:
-        most = max(most, len(_children(proc.pid)))
+        most = max(most, len(children(proc.pid)))
         time.sleep(0.005)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err
