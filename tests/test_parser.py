@@ -13,6 +13,7 @@ import gpdsl
 from gpdsl.errors import DslError, DslSyntaxError, DslTypeError, DslWarning, Pos, source_lines
 from gpdsl.syntax import ast as A
 from gpdsl.syntax import parser as parser_module
+from gpdsl.syntax import prescan
 from gpdsl.syntax.parser import LINE_BREAKS, MAX_DEPTH, MAX_SOURCE_BYTES, grammar
 from tests.conftest import examples
 
@@ -485,9 +486,9 @@ def test_the_depth_scan_counts_levels_exactly_as_the_parser(text: str) -> None:
     # or it would refuse a program the limit allows.
     tree = expr(text)
     deepest = max(A.depth(tree), _max_parens(text))
-    assert parser_module._scan(text, 0, deepest) is None
+    assert prescan._scan(text, 0, deepest) is None
     if deepest > 1:  # (a limit of 0 levels would refuse a lone leaf; it is 10,000)
-        assert parser_module._scan(text, 0, deepest - 1) is not None
+        assert prescan._scan(text, 0, deepest - 1) is not None
 
 
 def test_sequences_of_one_creature_share_its_opcode_table(monkeypatch) -> None:

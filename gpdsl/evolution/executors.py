@@ -36,20 +36,18 @@ from __future__ import annotations
 
 import collections
 import concurrent.futures as cf
-import concurrent.futures.process
 import functools
 import logging
 import math
-import multiprocessing
 import os
-import socket
 import threading
 import time
 from collections.abc import Callable, Sequence
 from typing import Any, Protocol
 
 from gpdsl.console import check_stop
-from gpdsl.evolution.rundir import RunError
+from gpdsl.evolution.cluster import connect_dask
+from gpdsl.evolution.pool import ProcessPool, process_pool
 from gpdsl.syntax import ast as A
 from gpdsl.syntax.wire import encode
 
@@ -181,98 +179,7 @@ def _evaluate_asts(creature: A.Creature, genotypes: Sequence[A.Controller | A.Se
 _log = logging.getLogger("gpdsl.evolution")
 
 
-def _worker_init(parent: Any) -> None:
-    """Initializer of every pool process. Ctrl-C and SIGTERM are the parent's to
-    handle (it shuts the pool down; sent to the whole process group they would
-    otherwise kill the workers mid-task, and the parent would see a broken pool).
-    And the worker dies with its parent: ``parent`` is the reading end of a pipe
-    whose only writing end the parent holds, so it reads end-of-file the moment
-    the parent is gone, even after ``kill -9`` (see :class:`ProcessPool`)."""
-    import signal
 
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True,
-                     name="gpdsl-parent-watch").start()
-
-
-def _exit_with_parent(parent: Any) -> None:
-    try:
-        parent.recv_bytes()  # nothing is ever sent: this returns when the parent is gone
-    except (EOFError, OSError):
-        pass
-    os._exit(1)
-
-
-class ProcessPool(cf.Executor):
-    """A pool of processes for evaluations that replaces itself when one of them
-    dies (killed, out of memory): a :class:`~concurrent.futures.ProcessPoolExecutor`
-    is broken for good then, and every call in flight fails with
-    :class:`~concurrent.futures.process.BrokenProcessPool`. The evaluator submits
-    the lost calls again (evaluations are pure, so the run does not change) and
-    the next ``submit`` starts a fresh pool; :class:`ExecutorEvaluator` bounds the
-    retries.
-
-    The processes are started with *spawn* (a fork would copy the parent's
-    threads and locks, the progress bar's among them), ignore SIGINT and SIGTERM,
-    and exit when this process does, however it ends: each watches a pipe that
-    only this process can write to (:func:`_worker_init`). Without that, a parent
-    killed with ``kill -9`` left its workers (blocked reading their task queue,
-    whose writing end they hold themselves) and multiprocessing's resource
-    tracker alive forever, holding the parent's stdout and stderr open.
-    """
-
-    def __init__(self, workers: int) -> None:
-        self._max_workers = workers
-        self._context = multiprocessing.get_context("spawn")
-        self._lock = threading.Lock()
-        self._closed = False
-        #: Pools started to replace a broken one.
-        self.restarts = 0
-        self._start()
-
-    def _start(self) -> None:
-        # The reading end stays open here too: processes start on demand and
-        # each gets a copy of it when it starts.
-        self._reader, self._writer = self._context.Pipe(duplex=False)
-        self._pool = cf.ProcessPoolExecutor(max_workers=self._max_workers,
-                                            mp_context=self._context,
-                                            initializer=_worker_init,
-                                            initargs=(self._reader,))
-
-    def _close_pipe(self) -> None:
-        self._reader.close()
-        self._writer.close()
-
-    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> cf.Future[Any]:
-        with self._lock:
-            try:
-                return self._pool.submit(fn, *args, **kwargs)
-            except cf.process.BrokenProcessPool:
-                if self._closed:
-                    raise
-            # A process died: its pool is done for. Its other processes were
-            # terminated by the pool itself; start a fresh one.
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._close_pipe()
-            self.restarts += 1
-            self._start()
-            return self._pool.submit(fn, *args, **kwargs)
-
-    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
-        with self._lock:
-            self._closed = True
-            self._pool.shutdown(wait=wait, cancel_futures=cancel_futures)
-            if wait:  # the processes are gone; without wait they still need the pipe
-                self._close_pipe()
-
-
-def process_pool(workers: int) -> ProcessPool:
-    """A :class:`ProcessPool` of ``workers`` processes for evaluations."""
-    return ProcessPool(workers)
-
-
-# --- the parent side ----------------------------------------------------------------
 
 #: A generation whose pool processes died more often than this is an error.
 MAX_RESTARTS = 3
@@ -634,54 +541,7 @@ def parse_executor(text: str) -> str:
     raise ValueError(f"unknown executor {text!r}; expected 'process' or dask://HOST:PORT")
 
 
-#: Dask's loggers that print tracebacks of their own when the scheduler goes
-#: away; the evaluator says it in one line instead (see EvaluationError).
-_DASK_LOGGERS = ("distributed.client", "distributed.core", "distributed.comm",
-                 "distributed.batched", "distributed.utils")
 
-
-def connect_dask(address: str) -> tuple[cf.Executor, int, str, Callable[[], None]]:
-    """Connect to the Dask scheduler at ``address`` (``dask://HOST:PORT``): its
-    executor, its worker threads, a description and a function that closes the
-    client. A :class:`RunError` when it cannot."""
-    try:
-        from dask.distributed import Client
-    except ImportError:  # pragma: no cover - dask is in the test extra
-        raise RunError("the Dask executor needs dask[distributed] (pip install "
-                       "'dask[distributed]')", address, 0, 0) from None
-    tcp = "tcp://" + address.split("://", 1)[1]
-    host, _, port = address.split("://", 1)[1].rpartition(":")
-    try:
-        # A refused connection fails here at once; Dask would retry until timeout.
-        socket.create_connection((host.strip("[]"), int(port)), timeout=10).close()
-    except OSError as err:
-        raise RunError(f"cannot connect to the Dask scheduler at {tcp}: "
-                       f"{err.strerror or err}", address, 0, 0) from None
-    try:
-        client = Client(tcp, timeout="10s", set_as_default=False)
-    except (OSError, TimeoutError) as err:
-        raise RunError(f"cannot connect to the Dask scheduler at {tcp}: {err}",
-                       address, 0, 0) from None
-    loggers = [logging.getLogger(name) for name in _DASK_LOGGERS]
-    levels = [log.level for log in loggers]
-    for log in loggers:
-        log.setLevel(logging.CRITICAL)
-
-    def close() -> None:
-        try:
-            if client.status == "running":
-                client.close()
-            else:  # the scheduler is gone: do not wait for it (20 s by default)
-                client.close(timeout=2)
-        except Exception:  # noqa: BLE001 - nothing left to close properly
-            pass
-        finally:
-            for log, level in zip(loggers, levels):
-                log.setLevel(level)
-
-    threads = sum(client.nthreads().values())
-    return (client.get_executor(pure=False), max(1, threads),
-            f"dask {tcp} ({threads} threads)", close)
 
 
 def _dask(address: str, creature: A.Creature, seconds: float | None) -> ExecutorEvaluator:
