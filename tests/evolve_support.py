@@ -115,3 +115,25 @@ def wait_for_checkpoint(proc: Any, out: Path, generation: int) -> None:
         assert proc.poll() is None, proc.communicate()[1]
         assert time.monotonic() < deadline, "the run made no progress"
         time.sleep(0.002)
+
+
+def reference_run(folder: Path, options: dict[str, Any]) -> tuple[Path, Path]:
+    """An unbroken tree run of the short walker in ``folder``: (program, run)."""
+    from gpdsl.evolution.engine import evolve
+
+    program = write_program(folder)
+    out = folder / "run"
+    evolve(str(program), "walker", "tree", out=out, workers=1, **options)
+    return program, out
+
+
+def start_gpdsl(args: list[str], *, cwd: Path | None = None, python: list[str] | None = None,
+                **kw: Any) -> Any:
+    """``gpdsl ARGS`` from this checkout as a child process, text pipes, no colour."""
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": ROOT, "NO_COLOR": "1"}
+    command = python or [sys.executable, "-m", "gpdsl.cli"]
+    return subprocess.Popen([*command, *args], cwd=cwd or ROOT, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)

@@ -62,13 +62,15 @@ def browser(tmp_path_factory) -> Any:
 # (sampled on a grid, so a blank or single-colour canvas is told apart cheaply).
 # The pixels are read from a copy made for reading, so the page's own canvas is
 # never read back (Chromium warns on the console about repeated readbacks).
-_PIXELS = """
+_CANVAS_DATA = """
 const c = document.getElementById('gp-canvas');
 const copy = document.createElement('canvas');
 copy.width = c.width; copy.height = c.height;
 const cx = copy.getContext('2d', {willReadFrequently: true});
 cx.drawImage(c, 0, 0);
 const d = cx.getImageData(0, 0, c.width, c.height).data;
+"""
+_PIXELS = _CANVAS_DATA + """
 const colours = new Set();
 let h = 0;
 for (let i = 0; i < d.length; i += 4) {
@@ -235,13 +237,7 @@ _HEX = """
 const toHex = (d, i) => '#' + [d[i], d[i + 1], d[i + 2]]
   .map(v => v.toString(16).padStart(2, '0')).join('');
 """
-_COLOURS = _HEX + """
-const c = document.getElementById('gp-canvas');
-const copy = document.createElement('canvas');
-copy.width = c.width; copy.height = c.height;
-const cx = copy.getContext('2d', {willReadFrequently: true});
-cx.drawImage(c, 0, 0);
-const d = cx.getImageData(0, 0, c.width, c.height).data;
+_COLOURS = _HEX + _CANVAS_DATA + """
 const found = {};
 for (const hex of arguments[0]) found[hex] = 0;
 for (let i = 0; i < d.length; i += 4) {

@@ -18,7 +18,7 @@ import pytest
 from gpdsl.evolution import rundir as R
 from gpdsl.evolution.engine import evolve, resume
 from tests.evolve_support import (
-    ROOT, assert_same_run, crash_after, snapshot, write_program, Crash,
+    ROOT, assert_same_run, Crash, crash_after, reference_run, snapshot, write_program,
 )
 
 OPTIONS: dict[str, Any] = {"population": 12, "generations": 6, "seed": 11}
@@ -27,11 +27,7 @@ OPTIONS: dict[str, Any] = {"population": 12, "generations": 6, "seed": 11}
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     """An uninterrupted run, and the program it ran."""
-    folder = tmp_path_factory.mktemp("reference")
-    program = write_program(folder)
-    out = folder / "run"
-    evolve(str(program), "walker", "tree", out=out, workers=1, **OPTIONS)
-    return program, out
+    return reference_run(tmp_path_factory.mktemp("reference"), OPTIONS)
 
 
 @pytest.mark.parametrize("generation", [0, 2, 4])

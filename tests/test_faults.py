@@ -30,8 +30,8 @@ from gpdsl.cli import main
 from gpdsl.evolution import rundir as R
 from gpdsl.evolution.engine import evolve
 from tests.evolve_support import (
-    ROOT, assert_same_run, checkpointed, children, cmdline, snapshot, wait_for_checkpoint,
-    write_program,
+    assert_same_run, checkpointed, children, cmdline, reference_run, snapshot,
+    start_gpdsl, wait_for_checkpoint,
 )
 
 #: A run of about a second in this process: 12 generations of 10 two-second walkers.
@@ -43,17 +43,10 @@ ARGS = ["--creature", "walker", "--genome", "tree", "--population", "10",
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     """The program and its unbroken run."""
-    folder = tmp_path_factory.mktemp("reference")
-    program = write_program(folder)
-    evolve(str(program), "walker", "tree", out=folder / "run", workers=1, **OPTIONS)
-    return program, folder / "run"
+    return reference_run(tmp_path_factory.mktemp("reference"), OPTIONS)
 
 
-def _start(args: list[str], cwd: Path | None = None, **kw) -> subprocess.Popen:
-    env = {**os.environ, "PYTHONPATH": ROOT, "NO_COLOR": "1"}
-    return subprocess.Popen([sys.executable, "-m", "gpdsl.cli", *args], cwd=cwd or ROOT,
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, **kw)
+_start = start_gpdsl
 
 
 def _gpdsl(args: list[str], **kw) -> subprocess.CompletedProcess:

@@ -28,7 +28,7 @@ from gpdsl.evolution.lock import LOCK_NAME
 from gpdsl.evolution.repair import repair
 from gpdsl.syntax.parser import parse
 from tests.evolve_support import (
-    ROOT, assert_same_run, crash_after, snapshot, write_program, Crash,
+    ROOT, assert_same_run, Crash, crash_after, reference_run, snapshot, write_program,
 )
 
 OPTIONS: dict[str, Any] = {"population": 6, "generations": 5, "seed": 7}
@@ -40,11 +40,7 @@ CRASH_AFTER = 3  # the checkpoint the damaged runs stop at
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     """An unbroken run, and its program."""
-    folder = tmp_path_factory.mktemp("reference")
-    program = write_program(folder)
-    out = folder / "run"
-    evolve(str(program), "walker", "tree", out=out, workers=1, **OPTIONS)
-    return program, out
+    return reference_run(tmp_path_factory.mktemp("reference"), OPTIONS)
 
 
 @pytest.fixture(scope="module")

@@ -22,7 +22,9 @@ from gpdsl.evolution.engine import evolve, resume
 from gpdsl.evolution.lock import (
     LOCK_NAME, clean_stale_folders, hold, lock_run, stale_folders,
 )
-from tests.evolve_support import ROOT, WALKER2, assert_same_run, write_program
+from tests.evolve_support import (
+    ROOT, WALKER2, assert_same_run, reference_run, wait_for_checkpoint, write_program,
+)
 
 LONG = {"population": 10, "generations": 60, "seed": 2}
 LONG_FLAGS = ["--creature", "walker", "--population", "10", "--generations", "60",
@@ -55,29 +57,10 @@ def _kill(proc: subprocess.Popen) -> None:
     proc.wait()
 
 
-def _checkpointed(out: Path) -> int:
-    try:
-        return json.loads((out / "checkpoint.json").read_text())["generation"]
-    except (OSError, ValueError, KeyError):
-        return -1
-
-
-def _wait_for(out: Path, generation: int, proc: subprocess.Popen) -> None:
-    deadline = time.monotonic() + 120
-    while _checkpointed(out) < generation:
-        assert proc.poll() is None, proc.communicate()[1].decode()
-        assert time.monotonic() < deadline, "the run made no progress"
-        time.sleep(0.005)
-
-
 @pytest.fixture(scope="module")
 def long_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     """A run long enough to be caught writing, unbroken, and its program."""
-    folder = tmp_path_factory.mktemp("long")
-    program = write_program(folder)
-    out = folder / "run"
-    evolve(str(program), "walker", "tree", out=out, workers=1, **LONG)
-    return program, out
+    return reference_run(tmp_path_factory.mktemp("long"), LONG)
 
 
 # --- the lock itself --------------------------------------------------------------------
@@ -194,7 +177,7 @@ def test_resume_while_the_run_is_going_is_refused(long_run: tuple[Path, Path],
     program, expected = long_run
     out = tmp_path / "run"
     proc = _gpdsl("evolve", str(program), *LONG_FLAGS, "--out", str(out))
-    _wait_for(out, 1, proc)
+    wait_for_checkpoint(proc, out, 1)
     second = _gpdsl("evolve", "--resume", str(out), "--workers", "1", "-q")
     _, err = second.communicate(timeout=120)
     assert second.returncode == 1, err.decode()
@@ -215,7 +198,7 @@ def test_two_resumes_of_one_directory_one_is_refused(long_run: tuple[Path, Path]
     program, expected = long_run
     out = tmp_path / "run"
     proc = _gpdsl("evolve", str(program), *LONG_FLAGS, "--out", str(out))
-    _wait_for(out, 2, proc)
+    wait_for_checkpoint(proc, out, 2)
     _kill(proc)
     resumes = [_gpdsl("evolve", "--resume", str(out), "--workers", "1", "-q")
                for _ in range(2)]

@@ -19,11 +19,10 @@ from pathlib import Path
 
 import pytest
 
-from gpdsl.evolution.engine import evolve
 from gpdsl.evolution.executors import usable_cpus
 from tests.evolve_support import (
-    ROOT, WALKER2, assert_same_run, checkpointed, children, cmdline, wait_for_checkpoint,
-    write_program,
+    ROOT, WALKER2, assert_same_run, checkpointed, children, cmdline, reference_run,
+    start_gpdsl, wait_for_checkpoint,
 )
 
 OPTIONS = {"population": 10, "generations": 12, "seed": 7}
@@ -37,17 +36,12 @@ pytestmark = pytest.mark.skipif(not os.path.isdir("/proc/self"),
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     """The program and its unbroken run."""
-    folder = tmp_path_factory.mktemp("reference")
-    program = write_program(folder)
-    evolve(str(program), "walker", "tree", out=folder / "run", workers=1, **OPTIONS)
-    return program, folder / "run"
+    return reference_run(tmp_path_factory.mktemp("reference"), OPTIONS)
 
 
-def _start(args: list[str], *, python: list[str] | None = None, **kw) -> subprocess.Popen:
-    env = {**os.environ, "PYTHONPATH": ROOT, "NO_COLOR": "1"}
-    command = python or [sys.executable, "-m", "gpdsl.cli"]
-    return subprocess.Popen([*command, *args], cwd=ROOT, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True, **kw)
+def _start(args: list[str], **kw: object) -> subprocess.Popen:
+    # Its own session, so a signal to its process group reaches only the run.
+    return start_gpdsl(args, start_new_session=True, **kw)
 
 
 def _alive(pid: int) -> bool:

@@ -373,12 +373,10 @@ def _workers(args: argparse.Namespace, population: Any) -> int | None:
     return n
 
 
-def _creature(path: str, name: str | None) -> str:
-    """The creature to evolve for: ``--creature NAME`` (reported where it was typed
-    when FILE has no such creature, with the closest name), else FILE's only one."""
-    from gpdsl.errors import DslError
-    from gpdsl.evolution.spec import PathError, unknown
-    from gpdsl.syntax import ast as A
+def _program(path: str) -> Any:
+    """FILE, read and checked once for everything ``evolve`` needs of it. A
+    ``FILE:NAME`` (a SPEC, not a program) is told apart from a missing file."""
+    from gpdsl.evolution.spec import PathError
     from gpdsl.syntax.parser import load
     from gpdsl.types import check
 
@@ -388,7 +386,17 @@ def _creature(path: str, name: str | None) -> str:
             raise PathError(f"evolve takes the program FILE itself; to evolve for creature "
                             f"'{tail}' write: gpdsl evolve {head} --creature {tail} (and to "
                             f"start from a controller: --seed-controller {path})", path)
-    module = check(load(path))
+    return check(load(path))
+
+
+def _creature(module: Any, name: str | None) -> str:
+    """The creature to evolve for: ``--creature NAME`` (reported where it was typed
+    when FILE has no such creature, with the closest name), else FILE's only one."""
+    from gpdsl.errors import DslError
+    from gpdsl.evolution.spec import unknown
+    from gpdsl.syntax import ast as A
+
+    path = module.filename
     if name is not None:
         # A controller's name is left to the engine, which says what it is instead.
         if module.creature(name) is None and not isinstance(module.find(name),
@@ -410,16 +418,15 @@ def _same_file(a: str, b: str) -> bool:
         return False
 
 
-def _seeds(file: str, specs: list[str] | None, creature: str) -> list[Any]:
+def _seeds(module: Any, specs: list[str] | None, creature: str) -> list[Any]:
     """Each ``--seed-controller``: a name declared in FILE stays a name (run.json
     records it); any other SPEC is resolved to its declaration, which must be
     written for a creature of the same name and shape."""
     from gpdsl.evolution.spec import PathError, resolve, unknown
-    from gpdsl.syntax.parser import load
 
     if not specs:
         return []
-    module = load(file)
+    file = module.filename
     out: list[Any] = []
     for spec in specs:
         if spec.isidentifier() and (module.find(spec) is not None or not Path(spec).exists()):
@@ -488,7 +495,8 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
         return _finish(result, args, target)
     if args.file is None:
         parser.error("FILE required (or --resume DIR)")
-    creature = _creature(args.file, args.creature)
+    program = _program(args.file)
+    creature = _creature(program, args.creature)
     genome = args.genome or "tree"
     given = _given(args)
     if "elitism" not in given and "population" in given \
@@ -502,12 +510,12 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
         options = Options(**given)
     except ValueError as err:
         parser.error(_flags(err))
-    seeds = _seeds(args.file, args.seed_controllers, creature)
+    seeds = _seeds(program, args.seed_controllers, creature)
     # Every mistake in the program, its seeds and --out is found before the
     # directory is named as being written.
     from gpdsl.evolution.engine import check_out, prepare
 
-    setup = prepare(args.file, creature, genome, seeds)
+    setup = prepare(program, creature, genome, seeds)
     wanted = default_out(creature, genome, options.seed, numbered=False)
     target = Path(args.out) if args.out is not None else default_out(
         creature, genome, options.seed)
@@ -515,7 +523,7 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
     checked = _guarded(target, args, lambda: _check_out_folder(target))
     if isinstance(checked, int):
         return checked
-    _warn(args, setup.creature, args.file)
+    _warn(args, program, setup.creature)
     workers = _workers(args, options.population)
     if args.out is None and target != wanted:
         _say(args, f"writing {target} ({wanted} holds an earlier run)")
@@ -523,7 +531,7 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
         _say(args, f"writing {target}")
     try:
         result = _guarded(target, args, lambda: evolve(
-            args.file, creature, genome, seed_controllers=seeds, out=target,
+            program, creature, genome, seed_controllers=seeds, out=target,
             workers=workers, executor=args.executor, progress=progress, options=options))
     except ValueError as err:  # e.g. more seed controllers than the population holds
         if target.exists():
@@ -542,15 +550,12 @@ def _finished(target: Path) -> int | None:
     return None if checkpoint is None else int(checkpoint["generation"])
 
 
-def _warn(args: argparse.Namespace, creature: Any, path: str) -> None:
+def _warn(args: argparse.Namespace, module: Any, creature: Any) -> None:
     """gpdsl check's warnings about the creature (a spring that cannot bend a
     joint, a creature nothing can move): evolution cannot fix those."""
     from gpdsl.lint import creature_warnings
-    from gpdsl.syntax.parser import load
 
-    module = load(path)
-    body = module.creature(creature.name) or creature
-    for w in creature_warnings(body, module.filename, module.source):
+    for w in creature_warnings(creature, module.filename, module.source):
         _say(args, w.render())
 
 
