@@ -54,7 +54,7 @@ def _sensor_leaves(creature: A.Creature, typ: Type) -> list[A.Sensor]:
         return [A.Sensor("contact", (b,)) for b in bones]
     return [A.Sensor("angle", (j,)) for j in joints] + [
         A.Sensor("elevation", (b,)) for b in bones
-    ]
+    ] + [A.Sensor(A.CLOCK, ())]
 
 
 @st.composite
@@ -221,8 +221,9 @@ extreme_floats: st.SearchStrategy[float] = st.one_of(
 def sensor_states(creature: A.Creature, *, finite: bool = False
                   ) -> st.SearchStrategy[dict[SensorKey, float | bool]]:
     """A reading for every sensor of ``creature``: ``("contact", bone)`` is a bool,
-    ``("angle", joint)`` and ``("elevation", bone)`` are floats (by default also
-    +-inf, NaN and +-1e308, which a total semantics must survive)."""
+    ``("angle", joint)``, ``("elevation", bone)`` and the clock ``("time", "")``
+    are floats (by default also +-inf, NaN and +-1e308, which a total semantics
+    must survive)."""
     num = st.floats(-1e6, 1e6) if finite else extreme_floats
     fields: dict[SensorKey, st.SearchStrategy[Any]] = {}
     for b in creature.parts(A.Bone):
@@ -230,4 +231,7 @@ def sensor_states(creature: A.Creature, *, finite: bool = False
         fields[("elevation", b.name)] = num
     for j in creature.parts(A.Joint):
         fields[("angle", j.name)] = num
+    # The clock reads non-negative finite seconds in a world; a total semantics
+    # survives any float there too.
+    fields[(A.CLOCK, "")] = st.floats(0.0, 3600.0) if finite else extreme_floats
     return st.fixed_dictionaries(fields)

@@ -121,7 +121,7 @@ def initial_population(creature: A.Creature, genome: str, seeds: list[Genotype],
     if genome == "tree":
         randoms = list(ramped_half_and_half(
             creature, rng, n, options.init_min_depth, options.init_max_depth,
-            every=options.every, limits=limits))
+            every=options.every, limits=limits, clock=bool(options.clock)))
     else:
         randoms = [random_sequence(creature, rng, 1, options.init_length,
                                    every=options.every, limits=limits) for _ in range(n)]

@@ -50,7 +50,7 @@ OPTION_FLAGS: dict[str, str] = {
     "internal_cuts": "--internal-cuts", "across_components": "--across-components",
     "no_copies": "--no-copies",
     "distinct_elites": "--distinct-elites", "evolve_every": "--evolve-every",
-    "every_spread": "--every-spread",
+    "every_spread": "--every-spread", "clock": "--clock",
 }
 
 
@@ -202,10 +202,14 @@ def register(subparsers: Any) -> None:
                     help="with --evolve-every, random individuals draw their period from "
                          "the whole ladder; --no-every-spread starts them all at --every "
                          f"(default {on[d.every_spread]})")
+    ga.add_argument("--clock", action=argparse.BooleanOptionalAction, default=None,
+                    help="random trees may read the clock time, seconds since the start, "
+                         "beside the sensors (default "
+                         f"{on[GENOME_DEFAULTS['tree']['clock']]}; the chapter: off)")
     ga.add_argument("--chapter", action="store_true",
                     help="the seed chapter's exact operators: no root crossover, no shared "
                          "cuts, uniform cuts, copies allowed, elites may repeat, a fixed "
-                         "control period (options "
+                         "control period, no clock (options "
                          "given beside it still apply)")
     ex = p.add_argument_group("execution (does not change the result)")
     ex.add_argument("--workers", type=_integer(1), metavar="N",

@@ -71,8 +71,11 @@ CHAPTER: dict[str, Any] = {
     "root_crossover": False, "shared_cuts": False, "internal_cuts": None,
     "across_components": False,
     "no_copies": False, "distinct_elites": False, "evolve_every": False,
-    "every_spread": True,
+    "every_spread": True, "clock": False,
 }
+
+#: Whether random trees may read the clock ``time`` (beyond the chapter).
+CLOCK_DEFAULT = False
 
 #: Control period of random individuals when ``every`` is not given, by genome.
 DEFAULT_EVERY: dict[str, float] = {"tree": 0.2, "sequence": 0.25}
@@ -81,10 +84,10 @@ DEFAULT_EVERY: dict[str, float] = {"tree": 0.2, "sequence": 0.25}
 GENOME_DEFAULTS: dict[str, dict[str, Any]] = {
     "tree": {"every": DEFAULT_EVERY["tree"], "evolve_every": False, "no_copies": False,
              "mutation_rate": 1.0, "crossover_rate": 0.5, "init_max_depth": 4,
-             "root_crossover": True, "across_components": True},
+             "root_crossover": True, "across_components": True, "clock": CLOCK_DEFAULT},
     "sequence": {"every": DEFAULT_EVERY["sequence"], "evolve_every": True, "no_copies": True,
                  "mutation_rate": 0.1, "crossover_rate": 0.9, "init_max_depth": 6,
-                 "root_crossover": False, "across_components": False},
+                 "root_crossover": False, "across_components": False, "clock": False},
 }
 
 
@@ -160,6 +163,7 @@ class Options:
     distinct_elites: bool = True
     evolve_every: bool | None = None
     every_spread: bool = True
+    clock: bool | None = None
 
     def __post_init__(self) -> None:
         # Two at least: selection needs something to choose between. Four digits
@@ -193,7 +197,7 @@ class Options:
         _seconds("seconds", self.seconds)
         _seconds("every", self.every)
         for key in ("root_crossover", "shared_cuts", "across_components", "no_copies",
-                    "distinct_elites", "evolve_every", "every_spread"):
+                    "distinct_elites", "evolve_every", "every_spread", "clock"):
             if key in GENOME_DEFAULTS["tree"] and getattr(self, key) is None:
                 continue
             if not isinstance(getattr(self, key), bool):

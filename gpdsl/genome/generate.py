@@ -6,7 +6,8 @@ primitives are the chapter's Figure 6.2 operators and Figure 6.3 terminals:
 
 * ``Num`` functions: ``- sin cos sqrt log exp`` (one operand), ``+ - * / **``
   (two), arithmetic ``if`` (Bool, Num, Num); terminals: a number constant,
-  ``angle(joint)`` for every joint, ``elevation(bone)`` for every bone;
+  ``angle(joint)`` for every joint, ``elevation(bone)`` for every bone, and,
+  beyond the chapter when asked for (``clock``), the clock ``time``;
 * ``Bool`` functions: ``> >= < <=`` (two Nums), ``and or xor`` (two Bools),
   ``not``, Boolean ``if``; terminals: ``true``, ``false``, ``contact(bone)``.
 
@@ -95,15 +96,18 @@ def random_constant(rng: np.random.Generator) -> float:
     return value + 0.0  # -0.0 + 0.0 is 0.0
 
 
-def sensor_terminals(creature: A.Creature, type: Type) -> tuple[A.Sensor, ...]:
+def sensor_terminals(creature: A.Creature, type: Type, clock: bool = False
+                     ) -> tuple[A.Sensor, ...]:
     """The variable terminals of ``type`` over ``creature`` (Figure 6.3, 2D):
     ``angle`` of every joint and ``elevation`` of every bone for Num,
-    ``contact`` of every bone for Bool; in declaration order."""
+    ``contact`` of every bone for Bool; in declaration order. With ``clock``
+    (beyond the chapter), Num also has ``time``, first."""
     bones = [b.name for b in creature.parts(A.Bone)]
     if type is Type.BOOL:
         return tuple(A.Sensor("contact", (b,)) for b in bones)
     joints = [j.name for j in creature.parts(A.Joint)]
-    return (*(A.Sensor("angle", (j,)) for j in joints),
+    return (*((A.Sensor(A.CLOCK, ()),) if clock else ()),
+            *(A.Sensor("angle", (j,)) for j in joints),
             *(A.Sensor("elevation", (b,)) for b in bones))
 
 
@@ -164,7 +168,8 @@ def _check_method(method: str) -> None:
 
 
 def random_tree(creature: A.Creature, type: Type, rng: np.random.Generator, depth: int,
-                method: str = "grow", limits: Limits = DEFAULT_LIMITS) -> A.Expr:
+                method: str = "grow", limits: Limits = DEFAULT_LIMITS, *,
+                clock: bool = False) -> A.Expr:
     """A random well-typed tree of ``type`` over ``creature``'s sensors.
 
     ``depth`` bounds the tree's depth in nodes (a lone leaf has depth 1), and is
@@ -174,12 +179,12 @@ def random_tree(creature: A.Creature, type: Type, rng: np.random.Generator, dept
     ``depth`` (1 if ``depth`` is 1). Either way the tree has at most
     ``limits.max_size`` nodes: once the next function node would break that
     bound, the remaining open slots get terminals (so a *full* tree may be cut
-    short by a tight size limit).
+    short by a tight size limit). ``clock`` adds ``time`` to the Num terminals.
     """
     _check_method(method)
     if depth < 1:
         raise ValueError(f"tree depth must be at least 1, found {depth}")
-    sensors = {t: sensor_terminals(creature, t) for t in Type}
+    sensors = {t: sensor_terminals(creature, t, clock) for t in Type}
     return _build(creature, type, rng, depth, method, limits, sensors)
 
 
@@ -187,7 +192,7 @@ def random_controller(creature: A.Creature, rng: np.random.Generator, min_depth:
                       max_depth: int = 6, *, name: str = "random",
                       depth: int | None = None, method: str | None = None,
                       every: float | None = None,
-                      limits: Limits = DEFAULT_LIMITS) -> A.Controller:
+                      limits: Limits = DEFAULT_LIMITS, clock: bool = False) -> A.Controller:
     """A random tree controller: one tree per active component of ``creature``
     (in :attr:`~gpdsl.syntax.ast.Creature.active` order), of the component's
     root type (:func:`gpdsl.types.root_type`: Bool for a claw, Num otherwise).
@@ -195,6 +200,7 @@ def random_controller(creature: A.Creature, rng: np.random.Generator, min_depth:
     Unless given, the controller's ``depth`` is drawn uniformly from
     ``min_depth .. max_depth`` and its ``method`` from *grow*/*full*; all its
     trees share them, as one individual of a ramped half-and-half population.
+    ``clock`` adds ``time`` to the Num terminals.
     """
     from gpdsl.types import root_type
 
@@ -205,7 +211,7 @@ def random_controller(creature: A.Creature, rng: np.random.Generator, min_depth:
     if method is None:
         method = METHODS[int(rng.integers(2))]
     _check_method(method)
-    sensors = {t: sensor_terminals(creature, t) for t in Type}
+    sensors = {t: sensor_terminals(creature, t, clock) for t in Type}
     assigns = tuple(
         A.Assign(p.name, _build(creature, root_type(p), rng, depth, method, limits, sensors))
         for p in creature.active
@@ -217,7 +223,7 @@ def ramped_half_and_half(creature: A.Creature, rng: np.random.Generator, n: int,
                          min_depth: int = 2, max_depth: int = 6, *,
                          name: str = "random", every: float | None = None,
                          limits: Limits = DEFAULT_LIMITS, unique: bool = True,
-                         tries: int = 20) -> list[A.Controller]:
+                         tries: int = 20, clock: bool = False) -> list[A.Controller]:
     """``n`` random tree controllers by ramped half-and-half (Koza 1992, 6.2).
 
     Individual ``k`` is built with depth ``min_depth + k % D`` (``D`` depths in
@@ -241,7 +247,8 @@ def ramped_half_and_half(creature: A.Creature, rng: np.random.Generator, n: int,
         method = METHODS[(k // ramp) % 2]
         for _ in range(max(1, tries)):
             ctl = random_controller(creature, rng, name=f"{name}{k}", depth=depth,
-                                    method=method, every=every, limits=limits)
+                                    method=method, every=every, limits=limits,
+                                    clock=clock)
             if not unique or ctl.assigns not in seen:
                 break
         seen.add(ctl.assigns)

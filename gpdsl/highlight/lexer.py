@@ -39,7 +39,7 @@ from pygments.lexer import RegexLexer, default, words
 from pygments.token import (Comment, Error, Keyword, Name, Number, Operator, Punctuation,
                             Whitespace)
 
-from gpdsl.syntax.ast import ARITH_OPS, COMPARE_OPS, LOGIC_OPS, SENSORS, UNARY_BOOL_OPS
+from gpdsl.syntax.ast import ARITH_OPS, CLOCK, COMPARE_OPS, LOGIC_OPS, SENSORS, UNARY_BOOL_OPS
 from gpdsl.syntax.decls import AngularSpring, Bone, Claw, Joint, Motor, Spring
 from gpdsl.syntax.prescan import KEYWORDS, MATH_FUNCTIONS
 
@@ -61,12 +61,14 @@ PARTS: tuple[str, ...] = tuple(
     c.kind for c in (Bone, Joint, Spring, Claw, AngularSpring, Motor))
 WORD_OPERATORS: tuple[str, ...] = (*LOGIC_OPS, *UNARY_BOOL_OPS)
 CONSTANTS: tuple[str, ...] = ("true", "false")
-BUILTINS: tuple[str, ...] = tuple(SENSORS)
+#: The sensors called with parts; the clock ``time`` is a reserved word of the
+#: grammar, written bare, so it is highlighted as a keyword.
+BUILTINS: tuple[str, ...] = tuple(s for s in SENSORS if s != CLOCK)
 FUNCTIONS: tuple[str, ...] = tuple(MATH_FUNCTIONS)
 _CLASSIFIED = frozenset((*DECLARATIONS, *PARTS, *WORD_OPERATORS, *CONSTANTS, *BUILTINS,
                          *FUNCTIONS))
-#: The rest: ``for``, ``every``, ``if``/``then``/``else``, ``nop``, the options and
-#: the world settings.
+#: The rest: ``for``, ``every``, ``if``/``then``/``else``, ``nop``, ``time``, the
+#: options and the world settings.
 OTHER_KEYWORDS: tuple[str, ...] = tuple(sorted(KEYWORDS - _CLASSIFIED))
 #: Every operator of the grammar, longest first so ``**`` is not read as two ``*``.
 OPERATORS: tuple[str, ...] = tuple(sorted({*ARITH_OPS, *COMPARE_OPS, "=", "->"},

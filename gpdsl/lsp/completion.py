@@ -55,7 +55,7 @@ _PART_OF = {"BONE": A.Bone, "JOINT": A.Joint, "SPRING": A.Spring, "CLAW": A.Claw
             "ANGULAR": A.AngularSpring, "MOTOR": A.Motor}
 #: Tokens that end an expression: after one on an earlier line, a new assignment
 #: may start (used when the declaration does not parse up to the cursor).
-_ENDS_EXPR = frozenset({"NUMBER", "RPAR", "TRUE", "FALSE"})
+_ENDS_EXPR = frozenset({"NUMBER", "RPAR", "TRUE", "FALSE", "TIME"})
 #: Infix operators that are reserved words: not offered where a new assignment starts.
 _INFIX = frozenset({"AND", "OR", "XOR"})
 #: What may start a creature's statement (the same fallback, in a creature body).
@@ -235,7 +235,7 @@ class _Context:
             start_expr = prev is not None and not start_stmt and prev.type not in _ENDS_EXPR \
                 and prev.type != "NAME"
             accepts = {"NAME", "RBRACE"} if start_stmt else \
-                {"NAME", "IF", "NOT", "TRUE", "FALSE"} if start_expr else set()
+                {"NAME", "IF", "NOT", "TRUE", "FALSE", "TIME"} if start_expr else set()
         out: list[Item] = []
         if "NAME" in accepts and "RBRACE" in accepts:
             if c is not None:

@@ -63,6 +63,8 @@ WORDS: dict[str, str] = {
     "true": "the Bool constant true (a claw's tree: grip)",
     "false": "the Bool constant false (a claw's tree: release)",
     "nop": "the \"nothing\" op-code: a tick in which no component changes",
+    "time": "`time : Num`, the clock: the seconds since the evaluation started "
+            "(`sin(time * 6.0)` oscillates about once a second); beyond the chapter",
 }
 
 SENSOR_DOCS: dict[str, str] = {

@@ -33,7 +33,7 @@ from gpdsl.errors import Pos
 __all__ = [
     "Type", "Expr", "Num", "Bool", "Sensor", "Unary", "Binary", "If",
     "UNARY_NUM_OPS", "UNARY_BOOL_OPS", "ARITH_OPS", "COMPARE_OPS", "LOGIC_OPS",
-    "BINARY_FAMILIES", "SENSORS", "SENSOR_TYPES", "SENSOR_ARGS",
+    "BINARY_FAMILIES", "SENSORS", "SENSOR_TYPES", "SENSOR_ARGS", "CLOCK",
     # re-exported from gpdsl.syntax.decls:
     "Point", "Bone", "Joint", "Spring", "Claw", "AngularSpring", "Motor", "Setting",
     "Part", "ActivePart", "Creature", "Assign", "Controller", "Sequence", "OpTable",
@@ -77,19 +77,25 @@ _BINARY_SIG: dict[str, tuple[Type, Type]] = {
 
 # --- sensors (the seed's Figure 6.3) ------------------------------------------
 
-SENSORS: tuple[str, ...] = ("contact", "angle", "elevation", "azimuth")
+#: ``time`` is the clock, gpdsl's terminal beyond the chapter: the seconds since
+#: the evaluation started, written bare (``sin(time * 6.0)``), a sensor of no part.
+SENSORS: tuple[str, ...] = ("contact", "angle", "elevation", "azimuth", "time")
 SENSOR_TYPES: dict[str, Type] = {
     "contact": Type.BOOL,
     "angle": Type.NUM,
     "elevation": Type.NUM,
     "azimuth": Type.NUM,
+    "time": Type.NUM,
 }
+#: The clock's sensor kind (see :data:`SENSORS`).
+CLOCK = "time"
 #: The kind of part each argument of a sensor names.
 SENSOR_ARGS: dict[str, tuple[str, ...]] = {
     "contact": ("bone",),
     "angle": ("joint",),
     "elevation": ("bone",),
     "azimuth": ("bone", "bone"),
+    "time": (),
 }
 
 
@@ -211,7 +217,8 @@ class Bool(Expr):
 @dataclass(frozen=True, slots=True, eq=False, repr=False)
 class Sensor(Expr):
     """A variable terminal: ``contact(bone)``, ``angle(joint)``, ``elevation(bone)``,
-    ``azimuth(bone, bone)``. ``args`` are part names, resolved by the checker."""
+    ``azimuth(bone, bone)``, or the clock ``time`` (no part: ``args`` is empty).
+    ``args`` are part names, resolved by the checker."""
 
     kind: str
     args: tuple[str, ...]

@@ -276,6 +276,9 @@ class _ToAst(Transformer_NonRecursive):
     def false(self, meta: Any, ch: list) -> A.Bool:
         return A.Bool(False, _pos(meta))
 
+    def time(self, meta: Any, ch: list) -> A.Sensor:
+        return A.Sensor(A.CLOCK, (), _pos(meta))
+
     def paren(self, meta: Any, ch: list) -> A.Expr:
         (inner,) = ch
         if isinstance(inner, A.Num):

@@ -173,7 +173,7 @@ def _scan(text: str, pos: int, limit: int = MAX_DEPTH) -> int | None:
                 expect = False
                 continue
             if kind == "name":
-                if tok in ("true", "false"):
+                if tok in ("true", "false", A.CLOCK):  # values, like a number
                     vals.append((1, False))
                     expect = False
                     continue

@@ -115,6 +115,8 @@ def _leaf(node: A.Expr) -> str:
     if isinstance(node, A.Bool):
         return "true" if node.value else "false"
     if isinstance(node, A.Sensor):
+        if not node.args:  # the clock is written bare: "time"
+            return node.kind
         return f"{node.kind}({', '.join(node.args)})"
     raise TypeError(f"not an expression node: {node!r}")
 

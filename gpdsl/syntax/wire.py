@@ -115,7 +115,7 @@ def _leaf_or_op(item: Any, stack: list[A.Expr]) -> A.Expr:
         return A.Num(_number(item[1], "a Num"))
     if kind == "Bool" and n == 2 and isinstance(item[1], bool):
         return A.Bool(item[1])
-    if kind == "Sensor" and n >= 3 and item[1] in A.SENSOR_ARGS \
+    if kind == "Sensor" and n >= 2 and item[1] in A.SENSOR_ARGS \
             and n - 2 == len(A.SENSOR_ARGS[item[1]]) \
             and all(isinstance(a, str) for a in item[2:]):
         return A.Sensor(item[1], tuple(item[2:]))

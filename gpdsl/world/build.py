@@ -195,6 +195,10 @@ class World:
     #: What the world changed from the creature as written, one sentence each
     #: (a spring's stiffness clamped to what the time step integrates).
     notes: list[str] = field(default_factory=list)
+    #: ``clock[0]``: the simulated seconds at the start of the physics step about to
+    #: run, what the ``time`` terminal reads (:func:`gpdsl.world.simulate.simulate`
+    #: advances it; a one-element list so a generated reader can hold it).
+    clock: list[float] = field(default_factory=lambda: [0.0])
 
     @property
     def total_mass(self) -> float:

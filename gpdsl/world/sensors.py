@@ -14,6 +14,8 @@ A reading is addressed by ``(kind, part_name)`` (the project's sensor keys):
 * ``("elevation", bone)``: the angle between the floor and the bone, in degrees:
   the bone's heading measured from +x (the floor), normalised to (-180, 180].
   Pointing forward reads 0, straight up 90, backward 180, down -90.
+* ``("time", "")``: the clock, seconds since the evaluation started (the time
+  of the physics step about to run, ``world.clock[0]``); not in the chapter.
 
 :func:`reader` builds a function that reads exactly the keys a compiled
 controller lists in ``.sensors``, in that order, and nothing else.
@@ -108,6 +110,10 @@ def _source(world: World, keys: Sequence[SensorKey], env: dict[str, Any]) -> str
     out: list[str] = []
     for n, (kind, part) in enumerate(keys):
         r = f"r{n}"
+        if kind == "time":
+            env["_t"] = world.clock
+            out.append("_t[0]")
+            continue
         if kind == "contact":
             i = world.bone_index[part]
             track_contact(world, i)

@@ -16,6 +16,9 @@ record one frame per 1/60 s. Playback of the two genotypes:
   at t = 0 and looping from the start when the list ends. A "nothing" op-code keeps
   the current states; an empty sequence does nothing.
 
+The clock (the ``time`` terminal) reads ``i * dt`` at a tick on physics step
+``i``: the simulated time at which the states it sets start acting.
+
 Tick ``k`` happens at the first physics step whose time is at least ``k * every``;
 a period shorter than one physics step means a tick every step.
 
@@ -34,7 +37,8 @@ trajectory stops there too.
 
 Determinism: the same creature and controller give bit-identical results in one
 process and across processes: the world is built in declaration order, nothing
-iterates over a set, and nothing reads a clock.
+iterates over a set, and nothing reads a wall clock (the ``time``
+terminal is simulated time).
 """
 
 from __future__ import annotations
@@ -171,6 +175,7 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
         per_step = every <= dt  # no period, or one shorter than a physics step
         codes, ncodes, moves = (), 0, []
 
+    clock = world.clock
     guard = Guard(world)
     check = guard.check
     start = check(0.0)
@@ -194,6 +199,7 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
         if per_step:
             # The hot loop of tree controllers: kept free of anything per-tick.
             for i in range(n):
+                clock[0] = i * dt
                 states = ctl(read())  # type: ignore[misc]
                 if states != prev:
                     for a, s in zip(acts, states):
@@ -215,6 +221,7 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
             for i in range(n):
                 if i == next_tick:
                     if ctl is not None:
+                        clock[0] = i * dt
                         states = ctl(read())
                         if states != prev:
                             for a, s in zip(acts, states):
