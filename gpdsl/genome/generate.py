@@ -7,7 +7,8 @@ primitives are the chapter's Figure 6.2 operators and Figure 6.3 terminals:
 * ``Num`` functions: ``- sin cos sqrt log exp`` (one operand), ``+ - * / **``
   (two), arithmetic ``if`` (Bool, Num, Num); terminals: a number constant,
   ``angle(joint)`` for every joint, ``elevation(bone)`` for every bone, and,
-  beyond the chapter when asked for (``clock``), the clock ``time``;
+  beyond the chapter when asked for (``clock``), the clock ``time``, which
+  enters as the oscillator ``sin(time * c)`` (:func:`oscillator`) where it fits;
 * ``Bool`` functions: ``> >= < <=`` (two Nums), ``and or xor`` (two Bools),
   ``not``, Boolean ``if``; terminals: ``true``, ``false``, ``contact(bone)``.
 
@@ -43,7 +44,7 @@ from gpdsl.syntax.ast import Type
 
 __all__ = [
     "random_tree", "random_controller", "random_sequence", "ramped_half_and_half",
-    "random_constant", "sensor_terminals", "METHODS", "GROW_TERMINAL",
+    "random_constant", "sensor_terminals", "oscillator", "METHODS", "GROW_TERMINAL",
 ]
 
 #: The two tree-building methods of ramped half-and-half (Koza 1992, 6.2).
@@ -111,6 +112,28 @@ def sensor_terminals(creature: A.Creature, type: Type, clock: bool = False
             *(A.Sensor("elevation", (b,)) for b in bones))
 
 
+#: The clock as a sensor terminal (:func:`sensor_terminals` with ``clock``).
+CLOCK = A.Sensor(A.CLOCK, ())
+#: Nodes of :func:`oscillator`'s tree.
+OSCILLATOR_SIZE = 4
+
+
+def oscillator(rng: np.random.Generator) -> A.Expr:
+    """``sin(time * c)``, ``c`` from :func:`random_constant`: how the clock enters a
+    random tree when there is room for it (the bare ``time`` otherwise).
+
+    Karl Sims' creatures had oscillators among their primitives; a bare clock
+    in a random tree mostly ends up as a ramp (``-0.94 - time``) that pushes one
+    state for good, and measured no better than no clock at all
+    (``docs/experiments.md``). Read at a 0.2 s control period, ``sin(time *
+    c)`` with ``|c|`` up to 180 advances ``0.2 c`` radians a tick, so the angle
+    scale of constants gives every gait frequency the ticks can show, and
+    constant mutation retunes it. It is an ordinary tree: crossover and
+    mutation take it apart and put it together like any other.
+    """
+    return A.Unary("sin", A.Binary("*", CLOCK, A.Num(random_constant(rng))))
+
+
 def _terminal(type: Type, sensors: tuple[A.Sensor, ...], rng: np.random.Generator) -> A.Expr:
     if sensors and rng.random() < 0.5:
         return sensors[int(rng.integers(len(sensors)))]
@@ -126,6 +149,7 @@ def _build(creature: A.Creature, type: Type, rng: np.random.Generator, depth: in
     # Pre-order pass: fill open slots, remembering each node's constructor;
     # then a reversed pass assembles them bottom-up. Both are loops, no recursion.
     made: list[A.Expr | _Function] = []
+    nodes = 0  # nodes in ``made`` (an oscillator is three more than its one item)
     slots: list[tuple[Type, int]] = [(type, 1)]
     while slots:
         t, d = slots.pop()
@@ -134,13 +158,19 @@ def _build(creature: A.Creature, type: Type, rng: np.random.Generator, depth: in
         fn: _Function | None = None
         if want_function:
             # used nodes + this one + every open slot's minimum of one node
-            room = limits.max_size - (len(made) + 1 + len(slots))
+            room = limits.max_size - (nodes + 1 + len(slots))
             fits = [f for f in _FUNCTIONS[t] if len(f.args) <= room]
             if fits:
                 fn = fits[int(rng.integers(len(fits)))]
         if fn is None:
-            made.append(_terminal(t, sensors[t], rng))
+            leaf = _terminal(t, sensors[t], rng)
+            if leaf == CLOCK and d + 2 <= limits.max_depth \
+                    and nodes + OSCILLATOR_SIZE + len(slots) <= limits.max_size:
+                leaf = oscillator(rng)
+            made.append(leaf)
+            nodes += A.size(leaf)
             continue
+        nodes += 1
         made.append(fn)
         for arg in reversed(fn.args):
             slots.append((arg, d + 1))
@@ -179,7 +209,8 @@ def random_tree(creature: A.Creature, type: Type, rng: np.random.Generator, dept
     ``depth`` (1 if ``depth`` is 1). Either way the tree has at most
     ``limits.max_size`` nodes: once the next function node would break that
     bound, the remaining open slots get terminals (so a *full* tree may be cut
-    short by a tight size limit). ``clock`` adds ``time`` to the Num terminals.
+    short by a tight size limit). ``clock`` adds ``time`` to the Num terminals
+    (as :func:`oscillator` where the limits leave room for it).
     """
     _check_method(method)
     if depth < 1:
