@@ -83,12 +83,10 @@ controller trot for quadruped every 0.3 {
 # physics check failing; in the GIF the same level trot as `trot`, a little
 # quicker, the swinging feet lifted about 4 cm.
 sequence amble for quadruped every 0.01 {
-    fr_foot.grip bl_foot.grip fl_foot.release br_foot.release
-    fr_bend.relax bl_bend.relax fl_bend.contract br_bend.contract
-    fr.contract bl.contract fl.stretch br.stretch
-    nop nop nop nop nop nop nop nop nop nop nop nop
-    fl_foot.grip br_foot.grip fr_foot.release bl_foot.release
-    fl_bend.relax br_bend.relax fr_bend.contract bl_bend.contract
-    fl.contract br.contract fr.stretch bl.stretch
-    nop nop nop nop nop nop nop nop nop nop nop nop
+    fr_foot.grip bl_foot.grip fl_foot.release br_foot.release fr_bend.relax
+    bl_bend.relax fl_bend.contract br_bend.contract fr.contract bl.contract fl.stretch
+    br.stretch nop nop nop nop nop nop nop nop nop nop nop nop fl_foot.grip br_foot.grip
+    fr_foot.release bl_foot.release fl_bend.relax br_bend.relax fr_bend.contract
+    bl_bend.contract fl.contract br.contract fr.stretch bl.stretch nop nop nop nop nop
+    nop nop nop nop nop nop nop
 }
