@@ -32,7 +32,7 @@ BENCHMARKS = ROOT / "benchmarks" / "creatures"
 MEASURED = {
     ("creatures/quadruped.gp", "trot"): 1370.3,
     ("creatures/quadruped.gp", "amble"): 1198.5,
-    ("benchmarks/creatures/ring.gp", "roll"): 1256.9,
+    ("benchmarks/creatures/ring.gp", "roll"): 1470.2,
     ("benchmarks/creatures/ring.gp", "tumble"): 2006.7,
     ("benchmarks/creatures/longlegs.gp", "trot"): 1237.1,
     ("benchmarks/creatures/longlegs.gp", "stride"): 1141.4,

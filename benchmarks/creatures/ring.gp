@@ -27,14 +27,14 @@ creature ring {
 # so elevation(b_k) says how the spring lies; a line looks the same turned
 # half a turn, hence twice the angle (0.0349066 is 2 pi / 180). Each spring
 # stretches, relaxes or contracts as the sine of twice (its bone's elevation +
-# 80 degrees) is above 1/4, between, or below -1/4: every spring contracts
+# 70 degrees) is above 1/3, between, or below -1/3: every spring contracts
 # and stretches at the same place in each half-turn, which keeps the ring
-# leaning over its front corner.
-# Measured (`gpdsl run benchmarks/creatures/ring.gp:roll`): 1,256.9 cm in 10 s.
+# leaning over its front corner. It keeps rolling (4,594 cm in 30 s).
+# Measured (`gpdsl run benchmarks/creatures/ring.gp:roll`): 1,470.2 cm in 10 s.
 controller roll for ring {
-    s0 = 4.0 * sin((elevation(b0) + 80.0) * 0.0349066)
-    s1 = 4.0 * sin((elevation(b1) + 80.0) * 0.0349066)
-    s2 = 4.0 * sin((elevation(b2) + 80.0) * 0.0349066)
+    s0 = 3.0 * sin((elevation(b0) + 70.0) * 0.0349066)
+    s1 = 3.0 * sin((elevation(b1) + 70.0) * 0.0349066)
+    s2 = 3.0 * sin((elevation(b2) + 70.0) * 0.0349066)
 }
 
 # The same rule played open loop, as a sequence: the springs' states that the
