@@ -50,8 +50,8 @@ creature quadruped {
 }
 
 # A trot as trees, sampled every 0.3 s (walker.gp's trot, with knees). When the
-# front-left leg is behind its hip (angle(fl_hip) below -90, the leg drawn
-# straight down), its diagonal pair (front-left, back-right) lets go, folds its
+# front-left leg is behind its hip (angle(fl_hip) below -90; -90 is the leg
+# hanging straight down, as drawn), its diagonal pair (front-left, back-right) lets go, folds its
 # knees and swings forward, stepping over the floor, while the other pair
 # (front-right, back-left) grips with straight knees and swings back, pushing
 # the body forward; otherwise the other way round. Every tick flips the pairs,
