@@ -46,6 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gpdsl.evolution.islands import migration
 from gpdsl.evolution.options import Options
 from gpdsl.genome.generate import ramped_half_and_half, random_sequence
 from gpdsl.genome.sequence import cross_sequences, mutate_sequence
@@ -228,13 +229,29 @@ class Tally:
 
 def next_generation(previous: list[Individual], creature: A.Creature, options: Options,
                     rng: np.random.Generator, names: list[str],
-                    tally: Tally | None = None) -> list[Individual]:
-    """The next population from an evaluated one (see the module notes)."""
-    genome = "sequence" if isinstance(previous[0].genotype, A.Sequence) else "tree"
-    options = options.for_genome(genome)
+                    tally: Tally | None = None, generation: int = 1) -> list[Individual]:
+    """The next population (generation number ``generation``) from an evaluated
+    one (see the module notes; with ``islands``, :mod:`gpdsl.evolution.islands`)."""
+    options = options.for_genome(
+        "sequence" if isinstance(previous[0].genotype, A.Sequence) else "tree")
     tally = tally if tally is not None else Tally()
+    if options.islands == 1:
+        return _breed(previous, [], options.population, creature, options, rng, names,
+                      tally)
+    out: list[Individual] = []
+    for block, arrivals in migration(previous, options, generation):
+        out += _breed([previous[i] for i in block], arrivals, len(block), creature, options,
+                      rng, names[len(out):len(out) + len(block)], tally)
+    return out
+
+
+def _breed(previous: list[Individual], arrivals: list[Individual], n: int,
+           creature: A.Creature, options: Options, rng: np.random.Generator,
+           names: list[str], tally: Tally) -> list[Individual]:
+    """``n`` individuals bred from ``previous`` (one population, or one island):
+    its elites, then ``arrivals`` (migrants from another island) unchanged, then
+    children of its tournament winners."""
     fitness = np.array([ind.fitness for ind in previous], dtype=float)
-    n = options.population
     limits = options.limits
     cuts = options.cuts
     texts = {ind.name: ind.text for ind in previous}
@@ -242,6 +259,9 @@ def next_generation(previous: list[Individual], creature: A.Creature, options: O
     for i in elites(previous, options.elitism, options.distinct_elites):
         p = previous[i]
         out.append(Individual(names[len(out)], p.genotype, p.text, "elite", (p.name,)))
+    for p in arrivals:
+        if len(out) < n:
+            out.append(Individual(names[len(out)], p.genotype, p.text, "migrant", (p.name,)))
 
     def mutate_once(g: Genotype) -> Genotype:
         tally.mutations += 1

@@ -50,7 +50,8 @@ OPTION_FLAGS: dict[str, str] = {
     "internal_cuts": "--internal-cuts", "across_components": "--across-components",
     "no_copies": "--no-copies",
     "distinct_elites": "--distinct-elites", "evolve_every": "--evolve-every",
-    "every_spread": "--every-spread", "clock": "--clock",
+    "every_spread": "--every-spread", "clock": "--clock", "islands": "--islands",
+    "migration_interval": "--migration-interval", "migrants": "--migrants",
 }
 
 
@@ -206,10 +207,20 @@ def register(subparsers: Any) -> None:
                     help="random trees may read the clock time, seconds since the start, "
                          "beside the sensors (default "
                          f"{on[GENOME_DEFAULTS['tree']['clock']]}; the chapter: off)")
+    ga.add_argument("--islands", type=_integer(1), metavar="K",
+                    help="breed the population as K islands that exchange their best "
+                         f"every --migration-interval generations (default {d.islands}: "
+                         "one population, as the chapter)")
+    ga.add_argument("--migration-interval", type=_integer(1), metavar="N",
+                    help="generations between migrations between islands (default "
+                         f"{d.migration_interval})")
+    ga.add_argument("--migrants", type=_integer(1), metavar="N",
+                    help="the best individuals each island sends to the next at a "
+                         f"migration (default {d.migrants})")
     ga.add_argument("--chapter", action="store_true",
                     help="the seed chapter's exact operators: no root crossover, no shared "
                          "cuts, uniform cuts, copies allowed, elites may repeat, a fixed "
-                         "control period, no clock (options "
+                         "control period, no clock, one population (options "
                          "given beside it still apply)")
     ex = p.add_argument_group("execution (does not change the result)")
     ex.add_argument("--workers", type=_integer(1), metavar="N",

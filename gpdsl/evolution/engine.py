@@ -568,7 +568,8 @@ class _Run:
                                          self.rng, names)
             else:
                 assert pop is not None
-                pop = next_generation(pop, self.creature, opts, self.rng, names, tally)
+                pop = next_generation(pop, self.creature, opts, self.rng, names, tally,
+                                      generation=g)
             evaluations, hits, eval_seconds = self.evaluate(g, pop)
             rejected = self.confirm(pop)
             stats = _stats(g, pop)

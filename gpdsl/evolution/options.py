@@ -72,6 +72,8 @@ CHAPTER: dict[str, Any] = {
     "across_components": False,
     "no_copies": False, "distinct_elites": False, "evolve_every": False,
     "every_spread": True, "clock": False,
+    # One population; the migration settings only matter with islands.
+    "islands": 1, "migration_interval": 5, "migrants": 1,
 }
 
 #: Whether random trees may read the clock ``time`` (beyond the chapter).
@@ -164,6 +166,9 @@ class Options:
     evolve_every: bool | None = None
     every_spread: bool = True
     clock: bool | None = None
+    islands: int = 1
+    migration_interval: int = 5
+    migrants: int = 1
 
     def __post_init__(self) -> None:
         # Two at least: selection needs something to choose between. Four digits
@@ -190,6 +195,17 @@ class Options:
         if self.init_max_depth is not None and self.init_max_depth > self.max_depth:
             raise OptionError("{init_max_depth} ({a}) exceeds {max_depth} ({b})",
                               a=self.init_max_depth, b=self.max_depth)
+        _int("islands", self.islands, 1, 999)
+        _int("migration_interval", self.migration_interval, 1)
+        _int("migrants", self.migrants, 1)
+        if self.islands > 1:
+            smallest = self.population // self.islands
+            if smallest < self.elitism + self.migrants + 2:
+                raise OptionError(
+                    "{islands} ({k}) leaves {s} individuals an island, too few for "
+                    "{elitism} ({e}) and {migrants} ({m}) and two children; use fewer "
+                    "islands or a larger {population}", k=self.islands, s=smallest,
+                    e=self.elitism, m=self.migrants)
         _int("init_length", self.init_length, 1)
         if self.init_length > self.max_length:
             raise OptionError("{init_length} ({a}) exceeds {max_length} ({b})",
