@@ -44,3 +44,18 @@ sequence march for walker every 0.05 {
     fr.stretch bl.stretch fl_foot.release br_foot.release fr_foot.grip bl_foot.grip
     fl.stretch br.stretch fr.contract bl.contract
 }
+
+# The trot again, timed by the clock instead of read from a hip (`time`, the
+# seconds since the start, is gpdsl's terminal beyond the chapter): every 0.1 s
+# the sign of one wave, about one stride a second, picks which diagonal pair
+# grips and swings back. 776.1 cm in ten seconds, beyond `trot`'s 680.4.
+controller pace for walker every 0.1 {
+    fl = if sin(time * 6.0) > 0.0 then 2.0 else -2.0
+    br = if sin(time * 6.0) > 0.0 then 2.0 else -2.0
+    fr = if sin(time * 6.0) > 0.0 then -2.0 else 2.0
+    bl = if sin(time * 6.0) > 0.0 then -2.0 else 2.0
+    fl_foot = sin(time * 6.0) <= 0.0
+    br_foot = sin(time * 6.0) <= 0.0
+    fr_foot = sin(time * 6.0) > 0.0
+    bl_foot = sin(time * 6.0) > 0.0
+}

@@ -204,3 +204,30 @@ def _evolve(tmp_path: Path, *flags: str) -> dict:
 def test_gpdsl_evolve_records_the_clock(tmp_path: Path, flags: tuple[str, ...],
                                         clock: bool) -> None:
     assert _evolve(tmp_path, *flags)["options"]["clock"] is clock
+
+
+# --- editors -------------------------------------------------------------------------
+
+def test_the_language_server_explains_and_offers_the_clock() -> None:
+    from gpdsl.lsp.analysis import analyse
+    from gpdsl.lsp.completion import complete
+    from gpdsl.lsp.hover import hover
+
+    src = WALKER.read_text(encoding="utf-8") + \
+        "controller c for walker { fl = sin(time * 2.0) fr = "
+    analysis = analyse(src)
+    last = src.split("\n")[-1]
+    line = src.count("\n")
+    found = hover(analysis, line, last.index("time") + 1)
+    assert found is not None and "seconds since the evaluation started" in found.markdown
+    labels = [item.label for item in complete(analysis, line, len(last))]
+    assert "time" in labels and "angle" in labels
+
+
+def test_time_is_highlighted_as_a_reserved_word() -> None:
+    from pygments.token import Keyword
+
+    from gpdsl.highlight.lexer import GpdslLexer
+
+    tokens = [(t, v) for t, v in GpdslLexer().get_tokens("x = sin(time * 2.0)") if v == "time"]
+    assert tokens and all(t in Keyword for t, _ in tokens)

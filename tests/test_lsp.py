@@ -238,21 +238,21 @@ async def test_an_open_controller_or_sequence_is_blamed_and_the_rest_checked(
     assert command.message.startswith("claw 'fr_foot' has no state 'relax'")
     # march's "}" missing, a controller after it: that controller is checked
     text = WALKER.replace("bl.contract\n}", "bl.contract\n") + \
-        "\ncontroller pace for walker {\n    fl = true\n}\n"
+        "\ncontroller sway for walker {\n    fl = true\n}\n"
     uri = await open_doc(client, text)
     found = client.diagnostics[uri]
     assert [d.message.split(" (")[0] for d in found] == [
         "expected '}' to close sequence 'march' before 'controller'",
-        ("controller 'pace' gives no tree for claw 'fl_foot', claw 'fr_foot', claw 'bl_foot', "
+        ("controller 'sway' gives no tree for claw 'fl_foot', claw 'fr_foot', claw 'bl_foot', "
          "claw 'br_foot', angular spring 'fr', angular spring 'bl', angular spring 'br'; every "
          "active component needs exactly one"),
         "angular spring 'fl' takes a Num tree"]
-    assert found[0].range == rng((47, 0), (47, 10))
-    assert found[2].range == rng((48, 9), (48, 13))  # true
+    assert found[0].range == rng((51, 0), (51, 10))
+    assert found[2].range == rng((63, 9), (63, 13))  # true
     # the last declaration left open: one error, at the end of the file
-    uri = await open_doc(client, WALKER.replace("bl.contract\n}", "bl.contract\n"))
+    uri = await open_doc(client, WALKER[:WALKER.rstrip().rfind("}")])
     (d,) = client.diagnostics[uri]
-    assert d.message == "expected '}' to close sequence 'march' at the end of the file"
+    assert d.message == "expected '}' to close controller 'pace' at the end of the file"
 
 
 @aio
@@ -462,9 +462,9 @@ async def test_definition_and_references_across_creature_controller_and_sequence
         text_document=doc_id(uri), position=at(TWO, "fr_foot front_right"),
         context=T.ReferenceContext(include_declaration=True)))
     lines = [r.range.start.line for r in refs]
-    # its declaration, its tree in trot, and its two commands in march; not the
-    # bone of creature 'other' that has the same name
-    assert lines == [20, 35, 42, 43]
+    # its declaration, its tree in trot, its two commands in march and its tree
+    # in pace; not the bone of creature 'other' that has the same name
+    assert lines == [20, 35, 42, 43, 58]
     assert all(r.range.end.character - r.range.start.character == 7 for r in refs)
     other = await client.text_document_references_async(T.ReferenceParams(
         text_document=doc_id(uri), position=at(TWO, "elevation(fr_foot)", 10),
@@ -474,7 +474,7 @@ async def test_definition_and_references_across_creature_controller_and_sequence
     creature = await client.text_document_references_async(T.ReferenceParams(
         text_document=doc_id(uri), position=at(TWO, "creature walker", 9),
         context=T.ReferenceContext(include_declaration=True)))
-    assert [r.range.start.line for r in creature] == [4, 28, 41]
+    assert [r.range.start.line for r in creature] == [4, 28, 41, 51]
 
 
 # --- completion -----------------------------------------------------------------------------
@@ -567,8 +567,8 @@ async def test_document_symbols_are_a_tree(client: LanguageClient) -> None:
         T.DocumentSymbolParams(text_document=doc_id(uri)))
     assert [(s.name, s.kind) for s in found] == [
         ("walker", T.SymbolKind.Struct), ("trot", T.SymbolKind.Function),
-        ("march", T.SymbolKind.Array)]
-    walker, trot, _ = found
+        ("march", T.SymbolKind.Array), ("pace", T.SymbolKind.Function)]
+    walker, trot, _, _ = found
     assert [c.name for c in walker.children][:6] == [
         "back", "front_left", "front_right", "back_left", "back_right", "fl_hip"]
     assert len(walker.children) == 17

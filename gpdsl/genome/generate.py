@@ -118,20 +118,31 @@ CLOCK = A.Sensor(A.CLOCK, ())
 OSCILLATOR_SIZE = 4
 
 
-def oscillator(rng: np.random.Generator) -> A.Expr:
-    """``sin(time * c)``, ``c`` from :func:`random_constant`: how the clock enters a
-    random tree when there is room for it (the bare ``time`` otherwise).
+#: Angular frequencies of random oscillators, in radians per second: periods from
+#: 0.4 s (two ticks of the trees' default 0.2 s period, the fastest a tick can
+#: show) to about 3 s.
+OSCILLATOR_FREQUENCIES = (2.0, 16.0)
 
-    Karl Sims' creatures had oscillators among their primitives; a bare clock
-    in a random tree mostly ends up as a ramp (``-0.94 - time``) that pushes one
-    state for good, and measured no better than no clock at all
-    (``docs/experiments.md``). Read at a 0.2 s control period, ``sin(time *
-    c)`` with ``|c|`` up to 180 advances ``0.2 c`` radians a tick, so the angle
-    scale of constants gives every gait frequency the ticks can show, and
-    constant mutation retunes it. It is an ordinary tree: crossover and
-    mutation take it apart and put it together like any other.
+
+def oscillator(rng: np.random.Generator) -> A.Expr:
+    """``sin(time * w)``: how the clock enters a random tree when there is room for
+    it (the bare ``time`` otherwise), ``w`` uniform on
+    :data:`OSCILLATOR_FREQUENCIES` to one decimal, with a random sign (``-w`` is
+    the same wave half a period later: the other legs of a trot).
+
+    Karl Sims' creatures had oscillators among their primitives. A bare clock in
+    a random tree mostly ends up as a ramp (``-0.94 - time``) that holds one
+    state for good, and ``sin(time * c)`` with the usual constants is either
+    slower than a stride (``|c| <= 2``) or, read every 0.2 s, aliased noise
+    (``|c|`` up to 180); neither was used by evolution's bests
+    (``docs/experiments.md``). It is an ordinary tree: crossover and mutation
+    take it apart and put it together like any other.
     """
-    return A.Unary("sin", A.Binary("*", CLOCK, A.Num(random_constant(rng))))
+    low, high = OSCILLATOR_FREQUENCIES
+    w = round(float(rng.uniform(low, high)), 1)
+    if rng.random() < 0.5:
+        w = -w
+    return A.Unary("sin", A.Binary("*", CLOCK, A.Num(w)))
 
 
 def _terminal(type: Type, sensors: tuple[A.Sensor, ...], rng: np.random.Generator) -> A.Expr:
