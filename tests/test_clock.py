@@ -231,3 +231,23 @@ def test_time_is_highlighted_as_a_reserved_word() -> None:
 
     tokens = [(t, v) for t, v in GpdslLexer().get_tokens("x = sin(time * 2.0)") if v == "time"]
     assert tokens and all(t in Keyword for t, _ in tokens)
+
+
+def test_the_readme_clock_example_is_walker_gp_pace_and_walks_as_quoted() -> None:
+    import re
+
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = readme[readme.index("### The clock\n"):readme.index("\n## Command line\n")]
+    (block,) = re.findall(r"```gp\n(.*?)```", section, flags=re.S)
+    shown = gpdsl.check(gpdsl.parse(block))
+    walker = gpdsl.load(str(WALKER))
+    pace = next(c for c in walker.controllers if c.name == "pace")
+    assert shown.controllers == (pace,)
+    assert shown.creatures[0] == walker.creature("walker")
+    quoted = re.search(r"walker\.gp:pace` walks ([\d,.]+) cm", " ".join(section.split()))
+    assert quoted is not None
+    result = gpdsl.evaluate(walker.creature("walker"), pace, strict=True)
+    assert result.invalid is None
+    assert f"{result.distance:,.1f}" == quoted.group(1)
+    trot = next(c for c in walker.controllers if c.name == "trot")
+    assert result.distance > gpdsl.evaluate(walker.creature("walker"), trot).distance
