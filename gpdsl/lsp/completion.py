@@ -81,9 +81,24 @@ def complete(analysis: Analysis, line: int, col: int,
     lexed = analysis.lexed
     if lexed.in_comment(line, col):
         return []
+    toks = lexed.tokens
+    if not lexed.complete and (not toks or (line, col) >= (toks[-1].end_line,
+                                                          toks[-1].end_col)):
+        return []  # past where lexing gave up (or a file over the size limit): unknown
     i = lexed.touching(line, col)
-    if i is not None and lexed.tokens[i].type == "NUMBER":
+    if i is not None and toks[i].type == "NUMBER":
         return []  # inside a number, or just after one: nothing to type there
+    # touching() prefers the token starting at the cursor: in "0)" at the ")" the
+    # cursor is still just after the number; and a word glued to a number ("1e")
+    # is a number being typed.
+    before = lexed.before(line, col) - 1
+    if 0 <= before < len(toks) and toks[before].type == "NUMBER" \
+            and (toks[before].end_line, toks[before].end_col) == (line, col):
+        return []
+    if i is not None and i > 0 and toks[i - 1].type == "NUMBER" \
+            and (toks[i - 1].end_line, toks[i - 1].end_col) == (toks[i].line, toks[i].col) \
+            and (toks[i].line, toks[i].col) < (line, col):
+        return []
     known = creatures if creatures is not None else analysis.creatures
     ctx = _Context(analysis, line, col, known)
     return ctx.items()

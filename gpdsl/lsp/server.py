@@ -13,27 +13,36 @@ request is then a lookup in that analysis (:mod:`gpdsl.lsp.hover`,
 gets the last good parse of each creature of the document, so a creature being
 edited still offers its parts.
 
-Positions are converted here and only here: the package works in code points
-on gpdsl's lines, the client in the position encoding negotiated at
-``initialize`` (UTF-16 unless it offers UTF-8 or UTF-32).
+Positions are converted here and only here (:class:`Positions`): the package
+works in code points on gpdsl's lines, which end at ``\n`` only (a CRLF line
+keeps its ``\r``); the client counts in the position encoding negotiated at
+``initialize`` (UTF-16 unless it offers UTF-8 or UTF-32) on the protocol's
+lines, which end at ``\n``, ``\r\n`` or a lone ``\r``. A position inside a
+line break (between ``\r`` and ``\n``, or on a ``\r``) is the end of its line.
 
 No handler lets an exception out: a bug becomes a logged message (the log,
 and ``window/logMessage`` to the client) and an empty answer, never a dead
-server or an error popup on every keystroke. Protocol output goes to the real
+server or an error popup on every keystroke. A request about a document that
+is not open gets an empty answer. Reading the wire and answering malformed
+messages is :mod:`gpdsl.lsp.protocol`'s. Protocol output goes to the real
 stdout; ``sys.stdout`` is pointed at stderr so a stray print cannot corrupt it.
 """
 
 from __future__ import annotations
 
 import asyncio
+import bisect
 import functools
 import logging
+import re
 import sys
+import threading
 import traceback
 from collections.abc import Callable
 from typing import Any, TypeVar
 
 from lsprotocol import types as T
+from pygls.io_ import StdoutWriter
 from pygls.lsp.server import LanguageServer
 
 from gpdsl import __version__
@@ -43,6 +52,7 @@ from gpdsl.syntax.printer import WIDTH, format
 from gpdsl.lsp import completion, hover, navigation
 from gpdsl.lsp.analysis import Analysis, analyse
 from gpdsl.lsp.index import Symbol
+from gpdsl.lsp.protocol import GpdslProtocol, run
 from gpdsl.lsp.tokens import Lines, Span
 
 __all__ = ["serve", "make_server"]
@@ -88,6 +98,96 @@ class _Doc:
         self.creatures: dict[str, A.Creature] = {}
 
 
+#: A line break as the protocol counts them.
+_BREAK = re.compile(r"\r\n|\r|\n")
+
+
+class Positions:
+    """gpdsl's positions of one text <-> the client's (module notes).
+
+    gpdsl's lines end at ``\n`` only; the client's also at a lone ``\r``, and
+    neither counts the ``\r`` of ``\r\n`` as part of a line. Without a ``\r``
+    in the text the two line tables agree and only columns are converted."""
+
+    __slots__ = ("lines", "enc", "starts", "ends")
+
+    def __init__(self, lines: Lines, enc: str) -> None:
+        self.lines = lines
+        self.enc = enc
+        text = lines.text
+        #: the client's line starts and ends (offsets), or None: gpdsl's lines
+        self.starts: list[int] | None = None
+        self.ends: list[int] = []
+        if "\r" in text:
+            starts, ends = [0], []
+            for m in _BREAK.finditer(text):
+                ends.append(m.start())
+                starts.append(m.end())
+            ends.append(len(text))
+            self.starts, self.ends = starts, ends
+
+    def count(self) -> int:
+        """How many lines the client sees."""
+        return len(self.lines) if self.starts is None else len(self.starts)
+
+    def _text(self, n: int) -> tuple[int, str]:
+        """The client's line ``n``: its offset and its text without the break."""
+        if self.starts is None:
+            return self.lines.starts[n], self.lines.line(n)
+        a = self.starts[n]
+        return a, self.lines.text[a:self.ends[n]]
+
+    def _units(self, s: str) -> int:
+        if self.enc == "utf-32" or s.isascii():
+            return len(s)
+        if self.enc == "utf-8":
+            return len(s.encode("utf-8", "surrogatepass"))
+        return len(s.encode("utf-16-le", "surrogatepass")) // 2
+
+    def to_client(self, line: int, col: int) -> tuple[int, int]:
+        """gpdsl's 0-based ``(line, col)`` -> the client's, clamped into the text."""
+        if line < 0:
+            return 0, 0
+        if line >= len(self.lines):
+            line, col = self.lines.end()
+        if self.starts is None:
+            text = self.lines.line(line)
+            return line, self._units(text[:max(0, col)])
+        offset = self.lines.offset(line, col)
+        n = bisect.bisect_right(self.starts, offset) - 1
+        a = self.starts[n]
+        return n, self._units(self.lines.text[a:min(offset, self.ends[n])])
+
+    def from_client(self, line: int, character: int) -> tuple[int, int]:
+        """The client's position -> gpdsl's, clamped to the end of its line (past
+        the last line: the end of the text)."""
+        if line >= self.count():
+            return self.lines.end()
+        a, text = self._text(line)
+        i = len(text)
+        if self.enc == "utf-32" or text.isascii():
+            i = min(character, len(text))
+        else:
+            units = 0
+            for k, ch in enumerate(text):
+                if units >= character:
+                    i = k
+                    break
+                if self.enc == "utf-8":
+                    units += len(ch.encode("utf-8", "surrogatepass"))
+                else:
+                    units += 2 if ord(ch) > 0xFFFF else 1
+        if self.starts is None:
+            return line, i
+        return self.lines.position(a + i)
+
+    def past_end(self, line: int, character: int) -> bool:
+        """True if the client's position is past the end of its line or the text."""
+        if line >= self.count():
+            return True
+        return character > self._units(self._text(line)[1])
+
+
 class GpdslServer(LanguageServer):
     def __init__(self) -> None:
         # Full sync: the client sends the whole text on every change. The whole
@@ -95,49 +195,45 @@ class GpdslServer(LanguageServer):
         # str.splitlines() lines, which also break at form feeds and U+2028,
         # where the client does not: its copy of such a file would drift.
         super().__init__("gpdsl", __version__,
-                         text_document_sync_kind=T.TextDocumentSyncKind.Full)
+                         text_document_sync_kind=T.TextDocumentSyncKind.Full,
+                         protocol_cls=GpdslProtocol)
         self.docs: dict[str, _Doc] = {}
+        self._positions: dict[int, Positions] = {}
+
+    def report_server_error(self, error: Exception, source: Any) -> None:
+        # pygls's default shows every failed notification as an "Error in server"
+        # popup; the log and the client's log of the server take it instead.
+        _report(self, getattr(source, "__name__", "a message"),
+                f"{type(error).__name__}: {error}\n")
 
     # --- positions ----------------------------------------------------------------------
     def _encoding(self) -> str:
         enc = self.workspace.position_encoding
         return str(enc.value if hasattr(enc, "value") else enc or "utf-16")
 
-    def to_client(self, lines: Lines, line: int, col: int) -> T.Position:
-        text = lines.line(line)
+    def positions(self, lines: Lines) -> Positions:
+        """The converter for one text (kept while the text is current: building it
+        reads the whole text, and a request converts dozens of positions)."""
         enc = self._encoding()
-        if enc == "utf-32" or text.isascii():
-            return T.Position(line=line, character=col)
-        prefix = text[:col]
-        if enc == "utf-8":
-            return T.Position(line=line, character=len(prefix.encode("utf-8", "surrogatepass")))
-        return T.Position(line=line,
-                          character=len(prefix.encode("utf-16-le", "surrogatepass")) // 2)
+        kept = self._positions.get(id(lines))
+        if kept is not None and kept.lines is lines and kept.enc == enc:
+            return kept
+        if len(self._positions) > 32:  # texts of closed or replaced versions
+            self._positions.clear()
+        made = self._positions[id(lines)] = Positions(lines, enc)
+        return made
+
+    def to_client(self, lines: Lines, line: int, col: int) -> T.Position:
+        n, c = self.positions(lines).to_client(line, col)
+        return T.Position(line=n, character=c)
 
     def from_client(self, lines: Lines, pos: T.Position) -> tuple[int, int]:
-        if pos.line >= len(lines):
-            return lines.end()
-        text = lines.line(pos.line)
-        enc = self._encoding()
-        if enc == "utf-32" or text.isascii():
-            return pos.line, min(pos.character, len(text))
-        units = 0
-        for i, ch in enumerate(text):
-            if units >= pos.character:
-                return pos.line, i
-            if enc == "utf-8":
-                units += len(ch.encode("utf-8", "surrogatepass"))
-            else:
-                units += 2 if ord(ch) > 0xFFFF else 1
-        return pos.line, len(text)
+        return self.positions(lines).from_client(pos.line, pos.character)
 
     def past_end(self, lines: Lines, pos: T.Position) -> bool:
         """True if the client's position is past the end of its line (or of the
         text), where :meth:`from_client` would clamp it back."""
-        if pos.line >= len(lines):
-            return True
-        return pos.character > self.to_client(lines, pos.line,
-                                              len(lines.line(pos.line))).character
+        return self.positions(lines).past_end(pos.line, pos.character)
 
     def range(self, lines: Lines, span: Span) -> T.Range:
         return T.Range(start=self.to_client(lines, span.line, span.col),
@@ -370,5 +466,20 @@ def serve(log_file: str | None = None) -> int:
     sys.stdout = sys.stderr  # a stray print must not corrupt the protocol stream
     server = make_server()
     log.info("gpdsl lsp %s starting on stdio", __version__)
-    server.start_io(sys.stdin.buffer, out)
-    return 0
+    # pygls's start_io, with gpdsl's reader (gpdsl.lsp.protocol: lenient framing,
+    # an answer to every request).
+    stop = threading.Event()
+    server._stop_event = stop
+    server.protocol.set_writer(StdoutWriter(out))
+    code = 0
+    try:
+        asyncio.run(run(stop, sys.stdin.buffer, server.protocol, server.thread_pool))
+    except SystemExit as done:  # the exit notification: 0 after shutdown, else 1
+        code = done.code if isinstance(done.code, int) else 0
+    except BrokenPipeError:
+        log.error("the client closed the connection")
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.shutdown()
+    return code
