@@ -252,3 +252,247 @@ def test_no_completion_in_a_comment_of_a_file_over_the_size_limit(wire: Wire) ->
     assert items(result(wire, "textDocument/completion", uri, 0, 5)) == []
     assert items(result(wire, "textDocument/completion", uri, 1, 0)) == []
     wire.close(uri)
+
+
+# --- the fuzz session -----------------------------------------------------------------------
+
+#: Pieces texts are made of: gpdsl's own, line breaks of every kind, comments,
+#: numbers, characters outside the BMP (two UTF-16 units, four UTF-8 bytes).
+FRAGMENTS = [
+    "creature a {", "}", "\n", "\r\n", "\r", " ", "    ", "\t",
+    "bone b (0.0, 0.0) -> (1.0, 1.0)", "bone d (1.0, 1.0) -> (2.0, 0.0)",
+    "joint j b.end d.start", "spring s b.mid d.mid", "claw c b.end", "claw e d.end",
+    "controller k for a every 0.2 {", "c = contact(b)", "s = angle(j)", "e = ",
+    "sequence q for a every 0.25 {", "c.grip s.stretch", "nop", "b.", "angle(", "for ",
+    "# a comment é🙂", "#", "0)", "1e", "1.5", "-90.0", "é", "🙂", "\u2028", "\ufeff", "\x00",
+    "if", "then", "else", "and", "(", ")", ",",
+]
+texts = st.lists(st.one_of(st.sampled_from(FRAGMENTS), st.text(max_size=4)),
+                 max_size=40).map("".join)
+WALKER_TEXTS = st.sampled_from([WALKER, WALKER.replace("\n", "\r\n"),
+                                WALKER.replace("\n", "\r"), WALKER[:len(WALKER) // 2]])
+#: A text over the size limit, built here (Hypothesis would take seconds to draw it).
+HUGE = "# " + "é" * (4 * 1024 * 1024 // 2 + 10) + "\n"
+POSITIONAL = [HOVER, "textDocument/completion", "textDocument/definition",
+              "textDocument/references"]
+
+#: Malformed requests and the error code each must get.
+def _malformed(uri: str) -> list[tuple[dict[str, Any], int]]:
+    def hov(**kw: Any) -> dict[str, Any]:
+        return {"jsonrpc": "2.0", "method": HOVER, **kw}
+    pos = {"line": 0, "character": 0}
+    return [
+        (hov(params=_hover(uri, {"line": -1, "character": 0})), -32602),
+        (hov(params=_hover(uri, {"line": None, "character": 0})), -32602),
+        (hov(params=_hover(uri, {"line": [0], "character": 0})), -32602),
+        (hov(params=_hover(uri, {"line": 1e300, "character": 0})), -32602),
+        (hov(params=_hover(uri, {"line": 0, "character": 2 ** 31})), -32602),
+        (hov(), -32602), (hov(params=[1, 2]), -32602), (hov(params="x"), -32602),
+        ({"jsonrpc": "2.0", "method": "textDocument/rename",
+          "params": {"textDocument": {"uri": uri}, "position": pos}}, -32602),
+        ({"jsonrpc": "2.0", "method": "textDocument/codeAction",
+          "params": {"textDocument": {"uri": uri}}}, -32602),
+        (hov(params=_hover(uri, pos), jsonrpc="1.0"), -32600),
+        ({"jsonrpc": "2.0", "method": "gpdsl/unknown", "params": {}}, -32601),
+    ]
+
+
+HEADERS = [b"Content-Length: %d\r\n\r\n", b"content-length: %d\r\n\r\n",
+           b"Content-Length:%d\r\n\r\n", b"Content-Length:  %d\r\n\r\n",
+           b"Content-Length: %d\n\n", b"junk\r\nContent-Length: %d\r\n\r\n"]
+
+ops = st.one_of(
+    st.tuples(st.just("change"), st.integers(0, 2), texts),
+    st.tuples(st.just("change"), st.integers(0, 2), WALKER_TEXTS),
+    st.tuples(st.just("huge"), st.integers(0, 2)),
+    st.tuples(st.just("ask"), st.integers(0, 2), st.sampled_from(POSITIONAL),
+              st.integers(0, 80), st.integers(0, 120), st.integers(0, len(HEADERS) - 1)),
+    st.tuples(st.just("whole"), st.integers(0, 2),
+              st.sampled_from(["textDocument/formatting", "textDocument/documentSymbol"])),
+    st.tuples(st.just("bad"), st.integers(0, 2), st.integers(0, 11)),
+    st.tuples(st.just("junk"), st.sampled_from([b"X-Nothing\r\n\r\n", b"\r\n",
+                                                b"Content-Length: 2\r\n\r\n{]"])),
+    st.tuples(st.just("close"), st.integers(0, 2)),
+)
+
+
+def _fmt(text: str) -> str | None:
+    """What ``gpdsl fmt`` makes of ``text`` (the command itself, in this process),
+    or None if it refuses the file."""
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "doc.gp"
+        path.write_bytes(text.encode("utf-8", "surrogatepass"))
+        with contextlib.redirect_stderr(io.StringIO()):
+            code = main(["fmt", str(path)])
+        return path.read_bytes().decode("utf-8") if code == 0 else None
+
+
+def _ranges(found: Any) -> list[dict[str, Any]]:
+    """Every range in a result (hover, locations, completion edits, symbols)."""
+    out: list[dict[str, Any]] = []
+    stack = [found]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, list):
+            stack.extend(x)
+        elif isinstance(x, dict):
+            for k, v in x.items():
+                if k in ("range", "selectionRange") and isinstance(v, dict):
+                    out.append(v)
+                else:
+                    stack.append(v)
+    return out
+
+
+_WORD = re.compile(r"[A-Za-z0-9_.]*\Z")
+
+
+def _no_completion_here(line: str, character: int, encoding: str) -> bool:
+    """True where nothing may be offered: after a '#' (a comment: gpdsl has no
+    strings), or in or just after a word that starts with a digit (a number)."""
+    k = 0
+    n = 0
+    while k < len(line) and n < character:
+        n += units(line[k], encoding)
+        k += 1
+    before = line[:k]
+    if "#" in before:
+        return True
+    word = _WORD.search(before)
+    return bool(word and word.group() and word.group()[0].isdigit())
+
+
+class _Session:
+    """One example's documents, what was asked and what must be answered."""
+
+    def __init__(self, w: Wire) -> None:
+        self.w = w
+        self.uris = [new_uri() for _ in range(3)]
+        self.texts: list[str | None] = [None, None, None]
+        self.versions = [0, 0, 0]
+        self.asked: dict[int, tuple[str, int, str | None, int, int, int | None]] = {}
+        #: responses with id null the session's junk must get, and how many came before
+        self.anonymous = 0
+        self.anonymous_before = len(w.anonymous)
+
+    def text(self, d: int) -> str:
+        if self.texts[d] is None:
+            self.set(d, "")
+        return self.texts[d]  # type: ignore[return-value]
+
+    def set(self, d: int, text: str) -> None:
+        self.versions[d] += 1
+        if self.texts[d] is None:
+            self.w.open(self.uris[d], text, self.versions[d])
+        else:
+            self.w.change(self.uris[d], text, self.versions[d])
+        self.texts[d] = text
+
+    def ask(self, method: str, d: int, params: dict[str, Any], header: bytes,
+            line: int = 0, character: int = 0, code: int | None = None) -> None:
+        msg_id = self.w.new_id()
+        body = json.dumps({"jsonrpc": "2.0", "id": msg_id, "method": method,
+                           "params": params}).encode()
+        self.w.send_raw(header % len(body) + body)
+        if header.startswith(b"junk"):
+            self.anonymous += 1
+        self.asked[msg_id] = (method, d, self.texts[d], line, character, code)
+
+    def run(self, op: tuple) -> None:
+        kind = op[0]
+        if kind == "change":
+            self.set(op[1], op[2])
+        elif kind == "huge":
+            self.set(op[1], HUGE)
+        elif kind == "ask":
+            _, d, method, line, character, h = op
+            params: dict[str, Any] = _hover(self.uris[d], {"line": line,
+                                                            "character": character})
+            if method.endswith("references"):
+                params["context"] = {"includeDeclaration": True}
+            self.ask(method, d, params, HEADERS[h], line, character)
+        elif kind == "whole":
+            _, d, method = op
+            params = {"textDocument": {"uri": self.uris[d]}}
+            if method.endswith("formatting"):
+                params["options"] = {"tabSize": 4, "insertSpaces": True}
+            self.ask(method, d, params, HEADERS[0])
+        elif kind == "bad":
+            msg, code = _malformed(self.uris[op[1]])[op[2]]
+            msg_id = self.w.new_id()
+            self.w.send({**msg, "id": msg_id})
+            self.asked[msg_id] = (msg["method"], op[1], self.texts[op[1]], 0, 0, code)
+        elif kind == "junk":
+            self.w.send_raw(op[1])
+            self.anonymous += op[1] != b"\r\n"  # a blank line between messages is no error
+        elif kind == "close" and self.texts[op[1]] is not None:
+            self.w.close(self.uris[op[1]])
+            self.texts[op[1]] = None
+
+    def check(self) -> None:
+        w = self.w
+        enc = w.encoding
+        # A last request: every answer before it has come once it has (one at a time).
+        end = w.new_id()
+        w.send({"jsonrpc": "2.0", "id": end, "method": "textDocument/documentSymbol",
+                "params": {"textDocument": {"uri": "file:///fuzz/none.gp"}}})
+        w.answer(end, timeout=60)
+        for msg_id, (method, d, text, line, character, code) in self.asked.items():
+            got = w.responses.get(msg_id, [])
+            assert len(got) == 1, (msg_id, method, got)
+            answer = got[0]
+            if code is not None:
+                assert answer.get("error", {}).get("code") == code, (method, answer)
+                continue
+            assert "error" not in answer, (method, answer)
+            found = answer["result"]
+            if text is None:  # not open: an empty answer
+                assert found in (None, [], {"isIncomplete": False, "items": []}), found
+                continue
+            lines = client_lines(text)
+            for r in _ranges(found):
+                assert in_document(r, lines, enc), (method, r, text[:200])
+            if method.endswith("completion") and line < len(lines) \
+                    and _no_completion_here(lines[line], character, enc):
+                assert items(found) == [], (lines[line], character)
+            if method.endswith("formatting") and len(text) < 100_000:
+                wanted = _fmt(text)
+                if found:
+                    (edit,) = found
+                    a = to_offset(lines, text, edit["range"]["start"]["line"],
+                                  edit["range"]["start"]["character"], enc)
+                    b = to_offset(lines, text, edit["range"]["end"]["line"],
+                                  edit["range"]["end"]["character"], enc)
+                    assert text[:a] + edit["newText"] + text[b:] == wanted
+                else:
+                    assert wanted is None or wanted == text.removeprefix("\ufeff") \
+                        or "\r" in text or text.startswith("\ufeff"), (text, wanted)
+        # The diagnostics: of each open document's latest version, inside its text.
+        for d, text in enumerate(self.texts):
+            if text is None:
+                continue
+            got = w.diagnostics(self.uris[d], self.versions[d])
+            for diag in got["diagnostics"]:
+                assert in_document(diag["range"], client_lines(text), enc), (diag, text[:200])
+        w.drain(0.05)
+        for d, text in enumerate(self.texts):
+            if text is None:
+                continue
+            last = [m["params"] for m in w.notes if m["method"] ==
+                    "textDocument/publishDiagnostics" and m["params"]["uri"] == self.uris[d]]
+            assert last[-1].get("version") == self.versions[d]
+            w.close(self.uris[d])
+        codes = [m["error"]["code"] for m in w.anonymous[self.anonymous_before:]]
+        assert len(codes) == self.anonymous and set(codes) <= {-32700}, codes
+        assert w.popups() == []
+
+
+@settings(max_examples=examples(60))
+@given(encoding=st.sampled_from(ENCODINGS), script=st.lists(ops, min_size=1, max_size=12))
+def test_fuzz_every_request_is_answered_inside_the_document(wires, encoding: str,
+                                                            script: list[tuple]) -> None:
+    session = _Session(wires[encoding])
+    session.text(0)  # document 0 is open; 1 and 2 only if the script opens them
+    for op in script:
+        session.run(op)
+    session.check()
