@@ -323,3 +323,133 @@ def test_a_median_that_some_runs_reached_is_not_called_never() -> None:
 
     assert _unreached({"successes": 0}) == "never"
     assert _unreached({"successes": 1}) == "not reached by half the runs"
+
+
+# --- hostile files (the issue's reproductions) ------------------------------------------
+
+ONE = ('creatures = [{c}]\nseeds = 1\nthreshold = 1.0\n[options]\npopulation = 8\n'
+       'generations = 1\n[configs.a]\ngenome = "tree"\n')
+
+
+def _error_of(path: Path, capsys, *more: str) -> str:
+    """What ``gpdsl experiment FILE`` prints for a mistake (exit 1, one message)."""
+    assert main(["experiment", str(path), "--summary-only", *more]) == 1
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    return err
+
+
+def test_a_nul_byte_in_a_creature_path_is_an_error(tmp_path: Path, capsys) -> None:
+    path = _write(tmp_path, ONE.format(c='"../creatures/walker\\u0000.gp"'))
+    err = _error_of(path, capsys)
+    assert err.startswith(f"{path}: error: creatures[0]: ") and "NUL" in err
+
+
+@pytest.mark.parametrize("value", ["[" * 1000 + "]" * 1000, "{a=" * 1000 + "1" + "}" * 1000])
+def test_values_nested_a_thousand_deep_are_an_error(tmp_path: Path, capsys,
+                                                    value: str) -> None:
+    path = _write(tmp_path, f"creatures = {value}\n")
+    assert "nested too deeply" in _error_of(path, capsys)
+
+
+def test_a_fifo_as_creature_is_refused_without_opening_it(tmp_path: Path) -> None:
+    os.mkfifo(tmp_path / "pipe.gp")
+    path = _write(tmp_path, ONE.format(c='"pipe.gp"'))
+    # A process of its own: opening the FIFO would block it for good.
+    done = subprocess.run([sys.executable, "-c", "from gpdsl.cli import main; import sys; "
+                           "sys.exit(main())", "experiment", str(path), "--summary-only"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 1
+    assert done.stderr.startswith(f"{path}: error: creatures[0]: pipe.gp is a FIFO")
+
+
+@pytest.mark.parametrize("creature, says", [
+    ("../creatures/WALKER.GP", "cannot read ../creatures/WALKER.GP: No such file or "
+                               "directory; did you mean walker.gp?"),
+    ("../creatures", "../creatures is a folder"),
+    ("/dev/zero", "/dev/zero is a device"),
+    ("/dev/null", "/dev/null is a device"),
+    ("bad.gp", "bad.gp:3:1: error: unexpected '}'"),
+])
+def test_a_creature_file_error_names_the_experiment_file_and_key(
+        tmp_path: Path, capsys, creature: str, says: str) -> None:
+    (tmp_path / "creatures").mkdir()
+    (tmp_path / "creatures" / "walker.gp").write_text(WALKER2, encoding="utf-8")
+    (tmp_path / "e").mkdir()
+    (tmp_path / "e" / "bad.gp").write_text("creature a {\n    bone b (0.0, 0.0) -> \n}\n")
+    path = tmp_path / "e" / "e.toml"
+    path.write_text(ONE.format(c=f'"{creature}"'), encoding="utf-8")
+    err = _error_of(path, capsys)
+    assert err.startswith(f"{path}: ") and f"creatures[0]: " in err.splitlines()[0]
+    assert says in err
+
+
+def test_an_empty_out_is_bad_usage(tmp_path: Path, capsys, monkeypatch) -> None:
+    path = _write(tmp_path, ONE.format(c='"walker2.gp:walker"'))
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as stop:
+        main(["experiment", str(path), "--out", ""])
+    assert stop.value.code == 2
+    assert "--out needs a folder name" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["grid.toml", "walker2.gp"]
+
+
+@pytest.mark.parametrize("text", [
+    ONE.format(c='"walker2.gp:walker"').replace("[configs.a]", '[configs."x\\n"]'),
+    ONE.format(c='"walker2.gp:walker"') .replace("seeds = 1", 'seeds = 1\nname = "x\\n"'),
+])
+def test_a_name_with_a_final_newline_is_refused(tmp_path: Path, text: str) -> None:
+    with pytest.raises(ExperimentError, match="must be letters, digits"):
+        load_experiment(_write(tmp_path, text))
+
+
+def test_every_gpdsl_evolve_flag_is_an_option_or_refused_with_a_reason(tmp_path: Path
+                                                                       ) -> None:
+    import argparse
+
+    from gpdsl.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions
+               if isinstance(a, argparse._SubParsersAction))
+    flags = {o[2:] for a in sub.choices["evolve"]._actions for o in a.option_strings
+             if o.startswith("--") and o != "--help"}
+    for flag in sorted(flags):
+        text = ONE.format(c='"walker2.gp:walker"') + f"{flag} = true\n"
+        try:
+            load_experiment(_write(tmp_path, text))
+        except ExperimentError as err:  # a value of the wrong type, or a flag refused
+            assert "unknown option" not in str(err), flag
+            if "is not an option" in str(err):  # with the reason why, and what to do
+                assert len(str(err).split("is not an option", 1)[1]) > 20, flag
+
+
+@pytest.mark.parametrize("line, option, value", [
+    ("allow-copies = true", "no_copies", False),
+    ("no-every-spread = true", "every_spread", False),
+    ("no-evolve-every = true", "evolve_every", False),
+    ("no-distinct-elites = true", "distinct_elites", False),
+    ("no-across-components = true", "across_components", False),
+    ("no-across-components = false", "across_components", True),
+])
+def test_evolves_negative_flags_are_options(tmp_path: Path, line: str, option: str,
+                                            value: bool) -> None:
+    exp = load_experiment(_write(tmp_path, ONE.format(c='"walker2.gp:walker"') + line))
+    assert getattr(exp.configs[0].options_for(0), option) is value
+
+
+def test_seed_controller_and_a_flag_given_twice(tmp_path: Path) -> None:
+    exp = load_experiment(_write(tmp_path, ONE.format(c='"walker2.gp:walker"')
+                                 + 'seed-controller = "trot"\n'))
+    assert exp.configs[0].seed_controllers == ("trot",)
+    with pytest.raises(ExperimentError, match="given twice"):
+        load_experiment(_write(tmp_path, ONE.format(c='"walker2.gp:walker"')
+                               + "allow-copies = true\nno-copies = true\n"))
+    with pytest.raises(ExperimentError, match="must be true or false"):
+        load_experiment(_write(tmp_path, ONE.format(c='"walker2.gp:walker"')
+                               + "no-evolve-every = 1\n"))
+
+
+def test_a_toml_file_with_a_byte_order_mark_is_read(tmp_path: Path) -> None:
+    path = _write(tmp_path, ONE.format(c='"walker2.gp:walker"'))
+    path.write_bytes(b"\xef\xbb\xbf" + path.read_bytes())
+    assert [c.name for c in load_experiment(path).configs] == ["a"]

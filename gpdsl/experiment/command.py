@@ -69,6 +69,10 @@ def register(subparsers: Any) -> None:
 
 def _cmd_experiment(args: argparse.Namespace) -> int:
     parser: argparse.ArgumentParser = args._parser
+    if args.out is not None and not args.out.strip():
+        # An empty folder name is the current folder: the summary and every run
+        # folder would land among whatever is there.
+        parser.error("--out needs a folder name (it was empty)")
     if args.workers is not None and args.executor not in (None, "process"):
         parser.error("--workers sizes the process pool; a Dask cluster has its own workers")
     from gpdsl.experiment.grid import GridReporter, NullGridReporter, run_grid

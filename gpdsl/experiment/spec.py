@@ -38,7 +38,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import re
+import reprlib
+import stat
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -63,11 +66,27 @@ EXAMPLE = "\n".join(line[4:] for line in EXAMPLE.splitlines()) + "\n"
 
 _TOP_KEYS = ("creatures", "seeds", "threshold", "baselines", "out", "options", "configs",
              "name")
-_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+# fullmatch, never match with "$": "$" also matches before a final newline, and a
+# configuration named "x\n" made a folder of that name.
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 
 
 class ExperimentError(DslError):
     """A mistake in an experiment file, or a run directory that does not fit it."""
+
+
+class CreatureFileError(ExperimentError):
+    """A creature file the experiment names cannot be used: the experiment file
+    and its key first (``e.toml: creatures[0]: ``), then the creature file's own
+    error, located in that file (``walker.gp:3:5: error: ...``)."""
+
+    def __init__(self, path: Path, key: str, inner: DslError) -> None:
+        super().__init__(f"{key}: {inner.message}", str(path))
+        self.key = key
+        self.inner = inner
+
+    def render(self) -> str:
+        return f"{self.filename}: {self.key}: {self.inner.render()}"
 
 
 @dataclass(frozen=True, slots=True)
@@ -145,38 +164,86 @@ def _key(raw: str) -> str:
     return raw.replace("-", "_")
 
 
+#: gpdsl evolve's flags that set an option under another name, as TOML keys:
+#: the ``--no-X`` of an on/off option (``no-evolve-every = true`` is
+#: ``evolve-every = false``), ``--allow-copies`` (``no-copies`` off) and the
+#: singular ``--seed-controller``. Each maps to (option, negated).
+_ALIASES: dict[str, tuple[str, bool]] = {
+    "allow_copies": ("no_copies", True),
+    **{f"no_{k}": (k, True) for k in ("every_spread", "evolve_every", "distinct_elites",
+                                       "across_components", "root_crossover",
+                                       "shared_cuts")},
+    "seed_controller": ("seed_controllers", False),
+}
+#: gpdsl evolve's flags that are not options of a configuration, and why.
+_NOT_OPTIONS = {
+    "out": "the run directories are the experiment's (OUT/CONFIG/CREATURE/seed-N); "
+           "use the top-level 'out'",
+    "resume": "gpdsl experiment resumes interrupted runs itself",
+    "workers": "pass --workers to gpdsl experiment", "executor":
+    "pass --executor to gpdsl experiment", "quiet": "pass -q to gpdsl experiment",
+    "creature": "the creatures are the experiment's top-level 'creatures'",
+    "repair": "gpdsl experiment resumes interrupted runs itself",
+}
+
+
+def _show(value: Any) -> str:
+    """A value of the file in a message: shortened, and never deeper than a few
+    levels (a list nested a thousand deep must not overflow the stack)."""
+    return _REPR.repr(value)
+
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxstring, _REPR.maxother, _REPR.maxlist = 3, 80, 80, 8
+
+
 def _options(path: Path, where: str, table: Any) -> dict[str, Any]:
     if not isinstance(table, dict):
         raise _error(path, f"{where} must be a table of options")
     out: dict[str, Any] = {}
+    out_raw: dict[str, str] = {}
     for raw, value in table.items():
         key = _key(raw)
         if key == "seed":
             raise _error(path, f"{where}: 'seed' is not an option of an experiment; list "
                                "the seeds with the top-level 'seeds'")
+        if key in _ALIASES and key not in _FIELDS:
+            key, negated = _ALIASES[key]
+            if negated:
+                if not isinstance(value, bool):
+                    raise _error(path, f"{where}: {raw} must be true or false, found "
+                                       f"{_show(value)}")
+                value = not value
+            elif isinstance(value, str):  # seed-controller = "trot": one controller
+                value = [value]
+        if key in _NOT_OPTIONS:
+            raise _error(path, f"{where}: {raw!r} is not an option of a configuration: "
+                               f"{_NOT_OPTIONS[key]}")
         if isinstance(value, dict):
             raise _error(path, f"{where}: {raw!r} is a table, not an option; a "
                                "configuration name with a dot needs quotes: "
                                f"[configs.\"{where[9:-1]}.{raw}\"]")
         if key not in _FIELDS and key not in _EXTRA:
             known = ", ".join(sorted(k.replace("_", "-") for k in
-                                     (*_FIELDS, *_EXTRA) if k != "seed"))
+                                     (*_FIELDS, *_EXTRA, *_ALIASES) if k != "seed"))
             raise _error(path, f"{where}: unknown option {raw!r}; options: {known}")
         if key in out:
-            raise _error(path, f"{where}: option {raw!r} is given twice")
+            raise _error(path, f"{where}: option {raw!r} is given twice (also as "
+                               f"{out_raw[key]!r})")
+        out_raw[key] = raw
         out[key] = value
     return out
 
 
 def _config(path: Path, name: str, shared: dict[str, Any], own: dict[str, Any]) -> Config:
-    if not _NAME.match(name):
+    if not _NAME.fullmatch(name):
         raise _error(path, f"configuration name {name!r} must be letters, digits, '.', "
                            "'_' or '-' (it names a folder)")
     merged = {**shared, **own}
     genome = merged.pop("genome", None)
     if genome not in GENOMES:
         raise _error(path, f"configuration {name!r}: genome must be \"tree\" or "
-                           f"\"sequence\", found {genome!r}")
+                           f"\"sequence\", found {_show(genome)}")
     seeds = merged.pop("seed_controllers", [])
     if not isinstance(seeds, list) or not all(isinstance(s, str) for s in seeds):
         raise _error(path, f"configuration {name!r}: seed-controllers must be a list of "
@@ -196,35 +263,59 @@ def _config(path: Path, name: str, shared: dict[str, Any], own: dict[str, Any]) 
     return Config(name, genome, tuple(seeds), values)
 
 
-def _creature(path: Path, spec: Any) -> CreatureRef:
+def _creature(path: Path, index: int, spec: Any) -> CreatureRef:
     from gpdsl.syntax.parser import load
     from gpdsl.types import check
 
+    key = f"creatures[{index}]"
     if not isinstance(spec, str) or not spec:
-        raise _error(path, f"creatures must be strings FILE or FILE:NAME, found {spec!r}")
+        raise _error(path, f"{key}: creatures must be strings FILE or FILE:NAME, found "
+                           f"{_show(spec)}")
     file, sep, name = spec.rpartition(":")
     if not sep or not file or "/" in name or name.endswith(".gp"):
         file, name = spec, ""
+    if "\0" in file:
+        raise _error(path, f"{key}: {_show(file)} has a NUL character; no file is named so")
     where = (path.parent / file).resolve()
+    _regular_file(path, key, file, where)
     try:
         module = check(load(where))
-    except DslError:
-        raise
-    except OSError as err:  # pragma: no cover - load turns these into DslErrors
-        raise _error(path, f"cannot read creature file {file}: {err}") from None
+    except DslError as err:
+        raise CreatureFileError(path, key, err) from None
     found = module.creatures
     if name:
         body = module.creature(name)
         if body is None:
-            raise _error(path, f"{file} has no creature {name!r}; creatures there: "
+            raise _error(path, f"{key}: {file} has no creature {name!r}; creatures there: "
                                f"{', '.join(c.name for c in found) or 'none'}")
     elif len(found) == 1:
         body = found[0]
     else:
-        raise _error(path, f"{file} has {len(found)} creatures "
+        raise _error(path, f"{key}: {file} has {len(found)} creatures "
                            f"({', '.join(c.name for c in found) or 'none'}); "
                            f"write {file}:NAME")
     return CreatureRef(where, body.name, body, module)
+
+
+def _regular_file(path: Path, key: str, file: str, where: Path) -> None:
+    """Refuse what is not a regular file before opening it: a FIFO would block the
+    open for good, a device (``/dev/zero``) never ends, a folder is no program."""
+    try:
+        mode = os.stat(where).st_mode
+    except OSError as err:
+        hint = ""
+        try:  # WALKER.GP for walker.gp: a case-sensitive file system says no such file
+            near = [n for n in os.listdir(where.parent) if n.lower() == where.name.lower()]
+            if near:
+                hint = f"; did you mean {near[0]}?"
+        except OSError:
+            pass
+        raise _error(path, f"{key}: cannot read {file}: {err.strerror or err}{hint}") from None
+    if stat.S_ISREG(mode):
+        return
+    what = "a folder" if stat.S_ISDIR(mode) else "a FIFO" if stat.S_ISFIFO(mode) \
+        else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "not a regular file"
+    raise _error(path, f"{key}: {file} is {what}, not a .gp file")
 
 
 def _seeds(path: Path, value: Any) -> tuple[int, ...]:
@@ -238,13 +329,13 @@ def _seeds(path: Path, value: Any) -> tuple[int, ...]:
             raise _error(path, "seeds repeat a seed")
         return tuple(value)
     raise _error(path, f"seeds must be a count or a list of non-negative integers, "
-                       f"found {value!r}")
+                       f"found {_show(value)}")
 
 
 def _thresholds(path: Path, value: Any, names: list[str]) -> dict[str, float]:
     def number(v: Any, where: str) -> float:
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise _error(path, f"{where} must be a number of cm, found {v!r}")
+            raise _error(path, f"{where} must be a number of cm, found {_show(v)}")
         return float(v)
 
     if isinstance(value, dict):
@@ -265,6 +356,16 @@ def parse_experiment(text: str, path: str | Path, out: str | Path | None = None
     """Check an experiment file's ``text`` (its path resolves relative paths) and
     return the experiment. ``out`` overrides the file's ``out``."""
     path = Path(path)
+    # A byte-order mark is no part of the text (editors do not show it), as in .gp files.
+    text = text.removeprefix("\ufeff")
+    try:
+        return _parse(text, path, out)
+    except RecursionError:  # tomllib recurses per level of [ or {: a thousand is too deep
+        raise _error(path, "not valid TOML for an experiment: values nested too deeply "
+                           "(arrays or inline tables inside each other)") from None
+
+
+def _parse(text: str, path: Path, out: str | Path | None) -> Experiment:
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
@@ -282,7 +383,7 @@ def parse_experiment(text: str, path: str | Path, out: str | Path | None = None
             raise _error(path, f"an experiment needs '{key}' (see gpdsl experiment --help)")
     if not isinstance(data["creatures"], list) or not data["creatures"]:
         raise _error(path, "creatures must be a non-empty list of FILE or FILE:NAME")
-    creatures = tuple(_creature(path, c) for c in data["creatures"])
+    creatures = tuple(_creature(path, i, c) for i, c in enumerate(data["creatures"]))
     names = [c.name for c in creatures]
     twice = sorted({n for n in names if names.count(n) > 1})
     if twice:
@@ -311,8 +412,8 @@ def parse_experiment(text: str, path: str | Path, out: str | Path | None = None
             raise _error(path, f"baseline {b!r} is no controller of the experiment's "
                                "creatures")
     name = data.get("name", path.stem)
-    if not isinstance(name, str) or not _NAME.match(name):
-        raise _error(path, f"name must be letters, digits, '.', '_' or '-', found {name!r}")
+    if not isinstance(name, str) or not _NAME.fullmatch(name):
+        raise _error(path, f"name must be letters, digits, '.', '_' or '-', found {_show(name)}")
     if out is not None:
         target = Path(out)
     elif "out" in data:
