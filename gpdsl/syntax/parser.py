@@ -61,12 +61,19 @@ def _grammar_text() -> str:
 
 
 def _cache_path(text: str) -> str | bool:
-    """A per-user cache file for the built parser, outside any shared temp dir."""
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    """A per-user cache file for the built parser, outside any shared temp dir:
+    ``$XDG_CACHE_HOME/gpdsl`` (the XDG spec ignores a relative one), else
+    ``~/.cache/gpdsl``; False (no cache, the parser is built each time) when that
+    folder cannot be made or written."""
+    base = os.environ.get("XDG_CACHE_HOME", "")
+    if not os.path.isabs(base):
+        base = os.path.join(os.path.expanduser("~"), ".cache")
     folder = os.path.join(base, "gpdsl")
     try:
         os.makedirs(folder, mode=0o700, exist_ok=True)
-    except OSError:
+    except (OSError, ValueError):  # ValueError: a NUL in the variable
+        return False
+    if not os.access(folder, os.W_OK | os.X_OK):
         return False
     digest = hashlib.sha256(text.encode()).hexdigest()[:16]
     import lark
