@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
 from gpdsl.cli import main
@@ -269,8 +269,10 @@ FRAGMENTS = [
 ]
 texts = st.lists(st.one_of(st.sampled_from(FRAGMENTS), st.text(max_size=4)),
                  max_size=40).map("".join)
-WALKER_TEXTS = st.sampled_from([WALKER, WALKER.replace("\n", "\r\n"),
-                                WALKER.replace("\n", "\r"), WALKER[:len(WALKER) // 2]])
+WALKER_TEXTS = st.sampled_from([
+    WALKER, WALKER.replace("\n", "\r\n"), WALKER.replace("\n", "\r"),
+    WALKER[:len(WALKER) // 2], WALKER.replace("    ", "  "),  # the last two: to format
+    WALKER.replace("\n", "\r\n").replace("    ", "\t")])
 #: A text over the size limit, built here (Hypothesis would take seconds to draw it).
 HUGE = "# " + "é" * (4 * 1024 * 1024 // 2 + 10) + "\n"
 POSITIONAL = [HOVER, "textDocument/completion", "textDocument/definition",
@@ -301,14 +303,23 @@ HEADERS = [b"Content-Length: %d\r\n\r\n", b"content-length: %d\r\n\r\n",
            b"Content-Length:%d\r\n\r\n", b"Content-Length:  %d\r\n\r\n",
            b"Content-Length: %d\n\n", b"junk\r\nContent-Length: %d\r\n\r\n"]
 
+_here = st.tuples(st.just("here"), st.integers(0, 2), st.sampled_from(POSITIONAL),
+                 st.lists(st.tuples(st.integers(0, 10 ** 6), st.integers(0, 10 ** 6)),
+                          min_size=1, max_size=6))
 ops = st.one_of(
     st.tuples(st.just("change"), st.integers(0, 2), texts),
     st.tuples(st.just("change"), st.integers(0, 2), WALKER_TEXTS),
-    st.tuples(st.just("huge"), st.integers(0, 2)),
+    # (a text over the size limit in a tenth of these: each costs 0.3 s)
+    st.tuples(st.just("huge"), st.integers(0, 2), st.integers(0, 9)),
     st.tuples(st.just("ask"), st.integers(0, 2), st.sampled_from(POSITIONAL),
               st.integers(0, 80), st.integers(0, 120), st.integers(0, len(HEADERS) - 1)),
+    # Positions inside the current text, and just after a '#' or a digit in it.
+    _here,
+    st.tuples(st.just("after"), st.integers(0, 2), st.integers(0, 10 ** 6)),
     st.tuples(st.just("whole"), st.integers(0, 2),
               st.sampled_from(["textDocument/formatting", "textDocument/documentSymbol"])),
+    # A program that parses, then formatting it.
+    st.tuples(st.just("format"), st.integers(0, 2), WALKER_TEXTS),
     st.tuples(st.just("bad"), st.integers(0, 2), st.integers(0, 11)),
     st.tuples(st.just("junk"), st.sampled_from([b"X-Nothing\r\n\r\n", b"\r\n",
                                                 b"Content-Length: 2\r\n\r\n{]"])),
@@ -402,7 +413,7 @@ class _Session:
         kind = op[0]
         if kind == "change":
             self.set(op[1], op[2])
-        elif kind == "huge":
+        elif kind == "huge" and op[2] == 0:
             self.set(op[1], HUGE)
         elif kind == "ask":
             _, d, method, line, character, h = op
@@ -411,6 +422,29 @@ class _Session:
             if method.endswith("references"):
                 params["context"] = {"includeDeclaration": True}
             self.ask(method, d, params, HEADERS[h], line, character)
+        elif kind == "here":
+            _, d, method, points = op
+            if self.texts[d] is None:  # a document that is open, if one is
+                d = next((i for i, t in enumerate(self.texts) if t is not None), d)
+            lines = client_lines(self.texts[d] or "")
+            for k, m in points:
+                line = k % len(lines)
+                character = units(lines[line][:m % (len(lines[line]) + 1)],
+                                  self.w.encoding)
+                self.run(("ask", d, method, line, character, 0))
+        elif kind == "after":
+            _, d, k = op
+            text = self.texts[d]
+            spots = [(n, i + 1) for n, line in enumerate(client_lines(text or ""))
+                     for i, ch in enumerate(line) if ch in "#0123456789"]
+            if text is not None and spots:
+                n, i = spots[k % len(spots)]
+                line = client_lines(text)[n]
+                self.run(("ask", d, "textDocument/completion", n,
+                          units(line[:i], self.w.encoding), 0))
+        elif kind == "format":
+            self.set(op[1], op[2])
+            self.run(("whole", op[1], "textDocument/formatting"))
         elif kind == "whole":
             _, d, method = op
             params = {"textDocument": {"uri": self.uris[d]}}
@@ -443,6 +477,7 @@ class _Session:
             answer = got[0]
             if code is not None:
                 assert answer.get("error", {}).get("code") == code, (method, answer)
+                event(f"error {code}")
                 continue
             assert "error" not in answer, (method, answer)
             found = answer["result"]
@@ -455,6 +490,7 @@ class _Session:
             if method.endswith("completion") and line < len(lines) \
                     and _no_completion_here(lines[line], character, enc):
                 assert items(found) == [], (lines[line], character)
+                event("completion where none may be")
             if method.endswith("formatting") and len(text) < 100_000:
                 wanted = _fmt(text)
                 if found:
@@ -464,9 +500,12 @@ class _Session:
                     b = to_offset(lines, text, edit["range"]["end"]["line"],
                                   edit["range"]["end"]["character"], enc)
                     assert text[:a] + edit["newText"] + text[b:] == wanted
+                    event("formatted")
                 else:
-                    assert wanted is None or wanted == text.removeprefix("\ufeff") \
-                        or "\r" in text or text.startswith("\ufeff"), (text, wanted)
+                    # (gpdsl fmt drops a byte-order mark, which the server's
+                    # text, from the editor, does not have: the editor drops it.)
+                    assert wanted is None or wanted == text \
+                        or text.startswith("\ufeff"), (text, wanted)
         # The diagnostics: of each open document's latest version, inside its text.
         for d, text in enumerate(self.texts):
             if text is None:
@@ -487,12 +526,13 @@ class _Session:
         assert w.popups() == []
 
 
-@settings(max_examples=examples(60))
-@given(encoding=st.sampled_from(ENCODINGS), script=st.lists(ops, min_size=1, max_size=12))
-def test_fuzz_every_request_is_answered_inside_the_document(wires, encoding: str,
-                                                            script: list[tuple]) -> None:
+@settings(max_examples=examples(100))
+@given(encoding=st.sampled_from(ENCODINGS), first=st.one_of(WALKER_TEXTS, texts),
+       script=st.lists(ops, min_size=1, max_size=12))
+def test_fuzz_every_request_is_answered_inside_the_document(
+        wires, encoding: str, first: str, script: list[tuple]) -> None:
     session = _Session(wires[encoding])
-    session.text(0)  # document 0 is open; 1 and 2 only if the script opens them
+    session.set(0, first)  # document 0 is open; 1 and 2 only if the script opens them
     for op in script:
         session.run(op)
     session.check()

@@ -13,11 +13,14 @@ The modules split the work the way a request flows:
 * :mod:`~gpdsl.lsp.navigation`, :mod:`~gpdsl.lsp.hover`,
   :mod:`~gpdsl.lsp.completion`: the features, as lookups in an analysis
   (:mod:`~gpdsl.lsp.words` says what each reserved word, sensor and function is);
-* :mod:`~gpdsl.lsp.server`: the pygls server, the only module importing pygls
-  and lsprotocol; :mod:`~gpdsl.lsp.command`: the ``gpdsl lsp`` subcommand.
+* :mod:`~gpdsl.lsp.server`: the pygls server and :mod:`~gpdsl.lsp.protocol`,
+  the wire (lenient framing, an answer to every request), the only modules
+  importing pygls and lsprotocol; :mod:`~gpdsl.lsp.command`: the ``gpdsl lsp``
+  subcommand.
 
-Everything but ``server`` and ``command`` is pure (no pygls), so it is tested
-and benchmarked in-process. Positions inside this package are 0-based lines and
-code-point columns, lines counted at ``\\n`` as gpdsl counts them; the server
-converts them to the client's position encoding at the edge.
+Everything but ``server``, ``protocol`` and ``command`` is pure (no pygls), so
+it is tested and benchmarked in-process. Positions inside this package are
+0-based lines and code-point columns, lines counted at ``\\n`` as gpdsl counts
+them; the server converts them to the client's lines (which also end at a lone
+``\\r``) and position encoding at the edge.
 """
