@@ -150,6 +150,9 @@ def test_malformed_requests_get_an_error_response_and_no_popup(wire: Wire) -> No
     answer = wire.request(HOVER, _hover(uri, {"line": 0, "character": 0}), jsonrpc="1.0")
     assert answer["error"]["code"] == -32600
     assert wire.request("gpdsl/nothing", {})["error"]["code"] == -32601
+    # A notification's method with an id is a request to the client: answered.
+    answer = wire.request("textDocument/didClose", {"textDocument": {"uri": "file:///x.gp"}})
+    assert answer["error"]["code"] == -32600 and "notification" in answer["error"]["message"]
     # An id that is no id, and a body that is no JSON: answered with id null.
     before = len(wire.anonymous)
     wire.send({"jsonrpc": "2.0", "id": {"a": 1}, "method": HOVER})
@@ -296,6 +299,7 @@ def _malformed(uri: str) -> list[tuple[dict[str, Any], int]]:
           "params": {"textDocument": {"uri": uri}}}, -32602),
         (hov(params=_hover(uri, pos), jsonrpc="1.0"), -32600),
         ({"jsonrpc": "2.0", "method": "gpdsl/unknown", "params": {}}, -32601),
+        ({"jsonrpc": "2.0", "method": "initialized", "params": {}}, -32600),
     ]
 
 
@@ -320,7 +324,7 @@ ops = st.one_of(
               st.sampled_from(["textDocument/formatting", "textDocument/documentSymbol"])),
     # A program that parses, then formatting it.
     st.tuples(st.just("format"), st.integers(0, 2), WALKER_TEXTS),
-    st.tuples(st.just("bad"), st.integers(0, 2), st.integers(0, 11)),
+    st.tuples(st.just("bad"), st.integers(0, 2), st.integers(0, 12)),
     st.tuples(st.just("junk"), st.sampled_from([b"X-Nothing\r\n\r\n", b"\r\n",
                                                 b"Content-Length: 2\r\n\r\n{]"])),
     st.tuples(st.just("close"), st.integers(0, 2)),

@@ -35,10 +35,13 @@ import re
 import threading
 from collections.abc import Callable
 from typing import Any, BinaryIO
+from urllib.parse import unquote
 
 from lsprotocol import types as T
 from pygls.exceptions import JsonRpcInvalidParams
 from pygls.protocol import LanguageServerProtocol
+from pygls.protocol.json_rpc import (JsonRPCNotification, JsonRPCRequestMessage,
+                                     JsonRPCResponseMessage)
 from pygls.protocol.language_server import lsp_method
 
 __all__ = ["GpdslProtocol", "read_message", "dispatch", "run", "PARSE_ERROR",
@@ -49,6 +52,7 @@ log = logging.getLogger("gpdsl.lsp")
 PARSE_ERROR = -32700
 INVALID_REQUEST = -32600
 INVALID_PARAMS = -32602
+INTERNAL_ERROR = -32603
 #: A header line longer than this is read in pieces (each one junk), so a
 #: stream without newlines cannot make one read grow without bound.
 MAX_LINE = 64 * 1024
@@ -69,17 +73,11 @@ class GpdslProtocol(LanguageServerProtocol):
         # pygls raises KeyError for a document never opened (or closed), which
         # became an "Error in server: KeyError" popup: the client's mistake is
         # logged, and there is nothing to update.
-        if self.workspace.text_documents.get(_unquote(params.text_document.uri)) is None:
+        if self.workspace.text_documents.get(unquote(params.text_document.uri)) is None:
             log.warning("didChange for a document that is not open: %s",
                         params.text_document.uri)
             return None
         return (yield from super().lsp_text_document__did_change(params))
-
-
-def _unquote(uri: str) -> str:
-    from urllib.parse import unquote
-
-    return unquote(uri)
 
 
 def _error(msg_id: Any, code: int, message: str) -> dict[str, Any]:
@@ -201,12 +199,19 @@ def _hand_on(protocol: LanguageServerProtocol, data: dict[str, Any], msg_id: Any
         else:
             log.warning("dropped a message that does not fit its method: %s", _why(err))
         return
+    if msg_id is not None and "method" in data and not hasattr(message, "id"):
+        # A notification's method with an id: pygls would handle it as the
+        # notification and answer nothing, and the client would wait for good.
+        if send is not None:
+            send(_error(msg_id, INVALID_REQUEST, f"Invalid request: {data['method']} is a "
+                                                 "notification and takes no id"))
+        return
     try:
         protocol.handle_message(message)
     except Exception:  # pygls answers a request's failure itself; this is the rest
         log.exception("could not handle %s", data.get("method", "a response"))
         if send is not None and msg_id is not None:
-            send(_error(msg_id, -32603, "Internal error (see the server's log)"))
+            send(_error(msg_id, INTERNAL_ERROR, "Internal error (see the server's log)"))
 
 
 def _structure(protocol: LanguageServerProtocol, data: dict[str, Any]) -> Any:
@@ -214,14 +219,10 @@ def _structure(protocol: LanguageServerProtocol, data: dict[str, Any]) -> Any:
     # message a client gets wrong.
     conv = protocol._converter
     if "method" not in data:
-        kind = protocol._result_types.pop(data["id"], None) if "error" not in data else None
-        from pygls.protocol.json_rpc import JsonRPCResponseMessage
-        from lsprotocol.types import ResponseErrorMessage
-
-        return conv.structure(data, ResponseErrorMessage if "error" in data
-                              else kind or JsonRPCResponseMessage)
-    from pygls.protocol.json_rpc import JsonRPCNotification, JsonRPCRequestMessage
-
+        if "error" in data:
+            return conv.structure(data, T.ResponseErrorMessage)
+        kind = protocol._result_types.pop(data["id"], None)
+        return conv.structure(data, kind or JsonRPCResponseMessage)
     kind = protocol.get_message_type(data["method"])
     if "id" in data:
         return conv.structure(data, kind or JsonRPCRequestMessage)
