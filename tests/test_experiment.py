@@ -453,3 +453,14 @@ def test_a_toml_file_with_a_byte_order_mark_is_read(tmp_path: Path) -> None:
     path = _write(tmp_path, ONE.format(c='"walker2.gp:walker"'))
     path.write_bytes(b"\xef\xbb\xbf" + path.read_bytes())
     assert [c.name for c in load_experiment(path).configs] == ["a"]
+
+
+def test_an_experiment_file_that_is_a_fifo_or_a_folder_is_refused(tmp_path: Path,
+                                                                  capsys) -> None:
+    os.mkfifo(tmp_path / "e.toml")
+    done = subprocess.run([sys.executable, "-c", "from gpdsl.cli import main; import sys; "
+                           "sys.exit(main())", "experiment", str(tmp_path / "e.toml")],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 1 and "not a regular file" in done.stderr
+    (tmp_path / "d.toml").mkdir()
+    assert "a folder, not an experiment file" in _error_of(tmp_path / "d.toml", capsys)

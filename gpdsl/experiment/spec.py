@@ -430,9 +430,15 @@ def load_experiment(path: str | Path, out: str | Path | None = None) -> Experime
     """Read and check the experiment file at ``path``."""
     path = Path(path)
     try:
+        # Like a creature file: a FIFO or a device is refused before it is opened
+        # (the open of a FIFO blocks; /dev/zero never ends).
+        mode = os.stat(path).st_mode
+        if not stat.S_ISREG(mode):
+            raise _error(path, "a folder, not an experiment file" if stat.S_ISDIR(mode)
+                         else "not a regular file (a FIFO or a device?); give a .toml file")
         text = path.read_text(encoding="utf-8")
-    except OSError as err:
-        raise _error(path, f"cannot read: {err.strerror or err}") from None
     except UnicodeDecodeError:
         raise _error(path, "not UTF-8 text") from None
+    except (OSError, ValueError) as err:  # ValueError: a NUL in the path
+        raise _error(path, f"cannot read: {getattr(err, 'strerror', None) or err}") from None
     return parse_experiment(text, path, out)
