@@ -540,3 +540,37 @@ def test_fuzz_every_request_is_answered_inside_the_document(
     for op in script:
         session.run(op)
     session.check()
+
+
+# --- the framing, in-process --------------------------------------------------------------
+
+_SPELLINGS = [b"Content-Length: %d\r\n\r\n", b"content-length: %d\r\n\r\n",
+              b"Content-Length:%d\r\n\r\n", b"Content-Length:  %d\r\n\r\n",
+              b"Content-Length: %d\n\n", b"Content-Type: x\r\nContent-Length: %d\r\n\r\n",
+              b"\r\nContent-Length: %d\r\n\r\n"]
+
+
+@settings(max_examples=examples(500))
+@given(st.lists(st.one_of(
+    st.tuples(st.just("msg"), st.sampled_from(_SPELLINGS), st.binary(max_size=40)),
+    # junk: lines that are no header, ended by a blank line (a block without a length)
+    st.tuples(st.just("junk"), st.lists(st.from_regex(rb"[a-z][a-z ]{0,19}\r?\n", fullmatch=True),
+                                         min_size=1, max_size=3).map(b"".join)),
+), max_size=12))
+def test_the_framing_reads_every_message_in_any_spelling_and_never_stops(parts) -> None:
+    from gpdsl.lsp.protocol import read_message
+
+    stream = io.BytesIO(b"".join(p[1] % len(p[2]) + p[2] if p[0] == "msg" else p[1] + b"\r\n"
+                                 for p in parts))
+    bodies, problems = [], 0
+    for _ in range(100):
+        body, problem, at_end = read_message(stream.readline, stream.read)
+        problems += problem is not None
+        if body is not None:
+            bodies.append(body)
+        if at_end:
+            break
+    else:
+        raise AssertionError("read_message did not reach the end of the stream")
+    assert bodies == [p[2] for p in parts if p[0] == "msg"]
+    assert problems == sum(p[0] == "junk" for p in parts)
