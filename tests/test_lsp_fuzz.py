@@ -574,3 +574,29 @@ def test_the_framing_reads_every_message_in_any_spelling_and_never_stops(parts) 
         raise AssertionError("read_message did not reach the end of the stream")
     assert bodies == [p[2] for p in parts if p[0] == "msg"]
     assert problems == sum(p[0] == "junk" for p in parts)
+
+
+@settings(max_examples=examples(300))
+@given(encoding=st.sampled_from(ENCODINGS), text=texts)
+def test_positions_round_trip_on_the_clients_lines(encoding: str, text: str) -> None:
+    """Every position of the client's document is one of gpdsl's and back; every
+    one of gpdsl's (every character offset) is inside the client's document."""
+    from gpdsl.lsp.server import Positions
+    from gpdsl.lsp.tokens import Lines
+
+    lines = Lines(text)
+    pos = Positions(lines, encoding)
+    ours = client_lines(text)
+    assert pos.count() == len(ours)
+    for n, line in enumerate(ours):
+        character = 0
+        for ch in [*line, None]:
+            assert pos.to_client(*pos.from_client(n, character)) == (n, character)
+            assert not pos.past_end(n, character)
+            if ch is not None:
+                character += units(ch, encoding)
+        assert pos.past_end(n, character + 1)
+    for offset in range(len(text) + 1):
+        n, c = pos.to_client(*lines.position(offset))
+        assert in_document({"start": {"line": n, "character": c},
+                            "end": {"line": n, "character": c}}, ours, encoding)
