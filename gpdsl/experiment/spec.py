@@ -29,9 +29,15 @@ An experiment is every named *configuration* on every *creature*, once per
 
 An option's key is its ``gpdsl evolve`` flag without ``--`` (``p-mut``) or its
 Python name (``p_mut``); ``genome``, ``seed-controllers`` (a list of names in
-the creature's file) and ``chapter`` are options too. ``seed`` is not: the
-seeds are the experiment's. Every mistake is an :class:`ExperimentError`
-naming the file (and the line, for TOML syntax), found before any run starts.
+the creature's file) and ``chapter`` are options too. A negative flag is its
+option set to false (``no-evolve-every = true``, ``allow-copies = true`` for
+``no-copies = false``); ``seed-controller`` is ``seed-controllers``. ``seed``
+is not an option (the seeds are the experiment's), nor are the flags of the
+command rather than the configuration (``out``, ``resume``, ``workers``...):
+the error says why (:data:`_NOT_OPTIONS`). Every mistake is an
+:class:`ExperimentError` naming the file (and the line, for TOML syntax; the
+key, for a creature file), found before any run starts, and nothing that is
+not a regular file is opened (a FIFO would block the open for good).
 """
 
 from __future__ import annotations
@@ -180,21 +186,22 @@ _NOT_OPTIONS = {
     "out": "the run directories are the experiment's (OUT/CONFIG/CREATURE/seed-N); "
            "use the top-level 'out'",
     "resume": "gpdsl experiment resumes interrupted runs itself",
-    "workers": "pass --workers to gpdsl experiment", "executor":
-    "pass --executor to gpdsl experiment", "quiet": "pass -q to gpdsl experiment",
+    "workers": "pass --workers to gpdsl experiment",
+    "executor": "pass --executor to gpdsl experiment",
+    "quiet": "pass -q to gpdsl experiment",
     "creature": "the creatures are the experiment's top-level 'creatures'",
     "repair": "gpdsl experiment resumes interrupted runs itself",
 }
+
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxstring, _REPR.maxother, _REPR.maxlist = 3, 80, 80, 8
 
 
 def _show(value: Any) -> str:
     """A value of the file in a message: shortened, and never deeper than a few
     levels (a list nested a thousand deep must not overflow the stack)."""
     return _REPR.repr(value)
-
-
-_REPR = reprlib.Repr()
-_REPR.maxlevel, _REPR.maxstring, _REPR.maxother, _REPR.maxlist = 3, 80, 80, 8
 
 
 def _options(path: Path, where: str, table: Any) -> dict[str, Any]:
