@@ -218,7 +218,7 @@ class GpdslServer(LanguageServer):
         kept = self._positions.get(id(lines))
         if kept is not None and kept.lines is lines and kept.enc == enc:
             return kept
-        if len(self._positions) > 32:  # texts of closed or replaced versions
+        if len(self._positions) >= 8:  # texts of closed or replaced versions: let them go
             self._positions.clear()
         made = self._positions[id(lines)] = Positions(lines, enc)
         return made
