@@ -161,6 +161,12 @@ def test_malformed_requests_get_an_error_response_and_no_popup(wire: Wire) -> No
     result(wire, HOVER, uri, 0, 0)  # answered without an error: the server goes on
     codes = [m["error"]["code"] for m in wire.anonymous[before:]]
     assert codes == [-32600, -32700, -32600]
+    # Nesting: too deep for json (a parse error), and deep enough to trip a repr.
+    wire.send_raw(b"Content-Length: 100000\r\n\r\n" + b"[" * 100_000)
+    deep_id = wire.new_id()
+    wire.send({"jsonrpc": json.loads("[" * 900 + "]" * 900), "id": deep_id, "method": HOVER})
+    assert wire.answer(deep_id)["error"]["code"] == -32600
+    assert wire.anonymous[-1]["error"]["code"] == -32700
     wire.drain(0.3)
     assert wire.popups() == []
 

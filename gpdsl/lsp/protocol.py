@@ -32,6 +32,7 @@ import asyncio
 import json
 import logging
 import re
+import reprlib
 import threading
 from collections.abc import Callable
 from typing import Any, BinaryIO
@@ -145,6 +146,16 @@ def dispatch(protocol: LanguageServerProtocol, body: bytes,
              send: Callable[[dict[str, Any]], None]) -> None:
     """Check one message (module notes) and hand it to pygls, or answer the error."""
     try:
+        _dispatch(protocol, body, send)
+    except (Exception, RecursionError):  # whatever a message holds, the reading goes on
+        log.exception("could not handle a message")
+        send(_error(None, INVALID_REQUEST, "Invalid request: the message could not be "
+                                           "handled (see the server's log)"))
+
+
+def _dispatch(protocol: LanguageServerProtocol, body: bytes,
+              send: Callable[[dict[str, Any]], None]) -> None:
+    try:
         data = json.loads(body.decode("utf-8"))
     except (ValueError, RecursionError) as err:  # UnicodeDecodeError is a ValueError
         send(_error(None, PARSE_ERROR, f"Parse error: {str(err)[:200]}"))
@@ -168,13 +179,16 @@ def dispatch(protocol: LanguageServerProtocol, body: bytes,
     if data.get("jsonrpc") != "2.0":
         if has_id:
             send(_error(answer_to, INVALID_REQUEST,
-                        f"Invalid request: jsonrpc must be \"2.0\", found {data.get('jsonrpc')!r}"))
+                        f"Invalid request: jsonrpc must be \"2.0\", found "
+                        f"{reprlib.repr(data.get('jsonrpc'))}"))
         else:
-            log.warning("dropped a notification with jsonrpc %r", data.get("jsonrpc"))
+            log.warning("dropped a notification with jsonrpc %s",
+                        reprlib.repr(data.get("jsonrpc")))
         return
     if has_id and not _valid_id(msg_id):
         send(_error(None, INVALID_REQUEST,
-                    f"Invalid request: an id is a number or a string, found {msg_id!r}"))
+                    f"Invalid request: an id is a number or a string, found "
+                    f"{reprlib.repr(msg_id)}"))
         return
     if not isinstance(method, str):
         if has_id:
