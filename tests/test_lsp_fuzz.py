@@ -316,7 +316,21 @@ HEADERS = [b"Content-Length: %d\r\n\r\n", b"content-length: %d\r\n\r\n",
 _here = st.tuples(st.just("here"), st.integers(0, 2), st.sampled_from(POSITIONAL),
                  st.lists(st.tuples(st.integers(0, 10 ** 6), st.integers(0, 10 ** 6)),
                           min_size=1, max_size=6))
+#: Any JSON value (params of the wrong shape, mostly).
+json_values = st.recursive(
+    st.none() | st.booleans() | st.integers(-2 ** 40, 2 ** 40) | st.floats(allow_nan=False)
+    | st.text(max_size=8),
+    lambda inner: st.lists(inner, max_size=4)
+    | st.dictionaries(st.sampled_from(["textDocument", "uri", "position", "line",
+                                       "character", "context", "options", "x"]), inner,
+                      max_size=4), max_leaves=12)
+#: Requests with random params: each must get one response, a result or an error.
+RANDOM_METHODS = POSITIONAL + ["textDocument/documentSymbol", "textDocument/formatting",
+                               "textDocument/rename", "textDocument/codeAction",
+                               "textDocument/didChange", "gpdsl/unknown"]
+
 ops = st.one_of(
+    st.tuples(st.just("random"), st.sampled_from(RANDOM_METHODS), json_values),
     st.tuples(st.just("change"), st.integers(0, 2), texts),
     st.tuples(st.just("change"), st.integers(0, 2), WALKER_TEXTS),
     # (a text over the size limit in a tenth of these: each costs 0.3 s)
@@ -391,7 +405,7 @@ class _Session:
         self.uris = [new_uri() for _ in range(3)]
         self.texts: list[str | None] = [None, None, None]
         self.versions = [0, 0, 0]
-        self.asked: dict[int, tuple[str, int, str | None, int, int, int | None]] = {}
+        self.asked: dict[int, tuple[str, int, str | None, int, int, int | str | None]] = {}
         #: responses with id null the session's junk must get, and how many came before
         self.anonymous = 0
         self.anonymous_before = len(w.anonymous)
@@ -466,6 +480,10 @@ class _Session:
             msg_id = self.w.new_id()
             self.w.send({**msg, "id": msg_id})
             self.asked[msg_id] = (msg["method"], op[1], self.texts[op[1]], 0, 0, code)
+        elif kind == "random":
+            msg_id = self.w.new_id()
+            self.w.send({"jsonrpc": "2.0", "id": msg_id, "method": op[1], "params": op[2]})
+            self.asked[msg_id] = (op[1], 0, None, 0, 0, "any")
         elif kind == "junk":
             self.w.send_raw(op[1])
             self.anonymous += op[1] != b"\r\n"  # a blank line between messages is no error
@@ -485,6 +503,9 @@ class _Session:
             got = w.responses.get(msg_id, [])
             assert len(got) == 1, (msg_id, method, got)
             answer = got[0]
+            if code == "any":  # one response, a result or an error: nothing more to say
+                event("random params: " + ("error" if "error" in answer else "result"))
+                continue
             if code is not None:
                 assert answer.get("error", {}).get("code") == code, (method, answer)
                 event(f"error {code}")
