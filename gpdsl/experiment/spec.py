@@ -176,9 +176,9 @@ def _key(raw: str) -> str:
 #: singular ``--seed-controller``. Each maps to (option, negated).
 _ALIASES: dict[str, tuple[str, bool]] = {
     "allow_copies": ("no_copies", True),
-    **{f"no_{k}": (k, True) for k in ("every_spread", "evolve_every", "distinct_elites",
-                                       "across_components", "root_crossover",
-                                       "shared_cuts")},
+    # Every on/off option has its --no-X, but no_copies, whose "off" is --allow-copies.
+    **{f"no_{k}": (k, True) for k, f in _FIELDS.items()
+       if str(f.type) in ("bool", "bool | None") and not k.startswith("no_")},
     "seed_controller": ("seed_controllers", False),
 }
 #: gpdsl evolve's flags that are not options of a configuration, and why.
