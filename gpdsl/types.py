@@ -221,9 +221,13 @@ def _tables(creature: A.Creature) -> _Tables:
 
 
 def _check_expr(tree: A.Expr, creature: A.Creature, err: _Errors,
-                fallback: Pos | None, tables: _Tables | None = None) -> Type | None:
-    """Type of ``tree``, or None if it is ill-typed (errors recorded). Iterative."""
+                fallback: Pos | None, tables: _Tables | None = None,
+                lets: dict[str, Type | None] | None = None) -> Type | None:
+    """Type of ``tree``, or None if it is ill-typed (errors recorded). Iterative.
+    ``lets`` are the lets the tree may use, with their types (None: ill-typed,
+    already reported)."""
     parts = (tables or _tables(creature)).parts
+    scope = lets or {}
 
     def where(node: A.Expr) -> Pos | None:
         return node.pos or fallback
@@ -260,6 +264,17 @@ def _check_expr(tree: A.Expr, creature: A.Creature, err: _Errors,
                             f"found {what}", where(node))
                     ok = False
             return A.SENSOR_TYPES[node.kind] if ok else None
+        if isinstance(node, A.Ref):
+            if node.name not in scope:
+                err.add(_unknown(node.name, scope) + " (a reference needs a let of its "
+                        "controller defined above it)", where(node))
+                return None
+            have = scope[node.name]
+            if have is not None and have is not node.type:
+                err.add(f"reference '{node.name}' says {node.type.value}, but its let is "
+                        f"{have.value}", where(node))
+                return None
+            return have
         if any(k is None for k in kids):
             # The child already reported; still give a type where it is known,
             # so one mistake does not cascade into many.
@@ -319,6 +334,7 @@ def _check_controller(ctl: A.Controller | A.Sequence, creature: A.Creature,
         return
     active = tables.active
     others = tables.parts
+    lets = _check_lets(ctl, creature, err, tables)
     seen: set[str] = set()
     for a in ctl.assigns:
         part = active.get(a.target)
@@ -333,12 +349,12 @@ def _check_controller(ctl: A.Controller | A.Sequence, creature: A.Creature,
                 err.add(f"creature '{creature.name}' has no active component '{a.target}'"
                         + (f"; did you mean '{close[0]}'?" if close else "")
                         + (f" (expected one of {', '.join(active)})" if active else ""), a.pos)
-            _check_expr(a.expr, creature, err, a.pos, tables)
+            _check_expr(a.expr, creature, err, a.pos, tables, lets)
             continue
         if a.target in seen:
             err.add(f"component '{a.target}' gets a second tree; expected exactly one", a.pos)
         seen.add(a.target)
-        got = _check_expr(a.expr, creature, err, a.pos, tables)
+        got = _check_expr(a.expr, creature, err, a.pos, tables, lets)
         want = root_type(part)
         if got is not None and got is not want:
             states = "/".join(A.STATES[part.kind])
@@ -349,6 +365,24 @@ def _check_controller(ctl: A.Controller | A.Sequence, creature: A.Creature,
         listed = ", ".join(f"{_kind_name(active[n])} '{n}'" for n in missing)
         err.add(f"controller '{ctl.name}' gives no tree for {listed}; every active component "
                 "needs exactly one", ctl.pos)
+
+
+def _check_lets(ctl: A.Controller, creature: A.Creature, err: _Errors,
+                tables: _Tables) -> dict[str, Type | None]:
+    """Check the lets in order, each against the ones above it; their types.
+    A let may not share a name with a part of the creature: ``angle(x)`` names a
+    part, so a let ``x`` would read as one thing here and another there."""
+    lets: dict[str, Type | None] = {}
+    for lt in ctl.lets:
+        if lt.name in lets:
+            err.add(f"duplicate let '{lt.name}' in controller '{ctl.name}'", lt.pos)
+        found = tables.parts.get(lt.name)
+        if found is not None:
+            err.add(f"let '{lt.name}' has the name of the {_kind_name(found)} '{lt.name}' of "
+                    f"creature '{creature.name}'; choose another name", lt.pos)
+        got = _check_expr(lt.expr, creature, err, lt.pos, tables, lets)
+        lets.setdefault(lt.name, got)
+    return lets
 
 
 def check(module: A.Module) -> A.Module:

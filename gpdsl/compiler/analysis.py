@@ -238,59 +238,80 @@ def guarded(trees: Sequence[A.Expr], sensors: dict[SensorKey, int]) -> set[int]:
 
 
 def analyse(trees: Sequence[A.Expr], sensors: dict[SensorKey, int],
-            guard: set[int]) -> dict[int, Info]:
-    """An :class:`Info` for every node of ``trees``, keyed by ``id(node)``;
-    ``guard`` as :func:`guarded` gives it."""
+            guard: set[int], lets: Sequence[A.Let] = ()) -> dict[int, Info]:
+    """An :class:`Info` for every node of ``trees`` and of the bodies of ``lets``,
+    keyed by ``id(node)``; ``guard`` as :func:`guarded` gives it (for the let
+    bodies too: each is computed exactly, like a root).
+
+    The value of let ``j`` is held in the local ``l{j}`` (the name is made up
+    here, never the let's own name), so a :class:`~gpdsl.syntax.ast.Ref` is an
+    exact atomic operand bounded like its let's body; a let whose body folds to
+    a constant is that constant wherever it is used."""
     info: dict[int, Info] = {}
+    local: dict[str, Info] = {}
+    for j, lt in enumerate(lets):
+        _analyse_tree(lt.expr, sensors, guard, info, local)
+        body = info[id(lt.expr)]
+        local[lt.name] = body if body.value is not None else Info(
+            True, True, f"l{j}", f"l{j}", False, False, 0, body.bound, 0, None, body.boolean)
     for tree in trees:
-        stack: list[tuple[A.Expr, bool]] = [(tree, False)]
-        while stack:
-            node, ready = stack.pop()
-            if id(node) in info:
-                continue
-            nodes = node.children
-            if nodes and not ready:
-                stack.append((node, True))
-                stack.extend((k, False) for k in nodes)
-                continue
-            kids = [info[id(k)] for k in nodes]
-            boolean = _boolean(node, kids)
-            bound, overflow = _bound(node, kids, boolean)
-            if isinstance(node, A.Sensor):
-                n = sensors[sensor_key(node)]
-                raw = node.type is A.Type.NUM and n not in guard
-                info[id(node)] = Info(True, True, f"s{n}", f"_num(s{n})" if raw else f"s{n}",
-                                      raw, False, 0, bound, 0, None, boolean)
-                continue
-            if not nodes:
-                if isinstance(node, A.Num) and type(node.value) is not float:
-                    raise ValueError(f"Num constants must be floats, found {node.value!r}")
-                if isinstance(node, A.Bool) and type(node.value) is not bool:
-                    raise TypeError(f"Bool constants must be bools, found {node.value!r}")
-                info[id(node)] = _constant(node.value)  # type: ignore[attr-defined]
-                continue
-            folded = _fold(node, kids)
-            if folded is not None:
-                info[id(node)] = folded
-                continue
-            fast, slow, atomic = template(node)
-            spread = _propagating(node)
-            depth = 1 + max(k.depth for k in kids)
-            inline = depth <= MAX_EXPR_DEPTH and all(
-                k.inline and (k.atomic or i not in atomic) and (not k.pending or i in spread)
-                for i, k in enumerate(kids))
-            if inline:
-                pending = overflow or any(k.pending for k in kids)
-                text = fast.format(*(wrap(k) for k in kids))
-                if pending:
-                    slow_text = slow.format(*(wrap(k, slow=True) for k in kids))
-                else:
-                    slow_text = text
-                info[id(node)] = Info(True, False, text, slow_text, pending, overflow, depth,
-                                      bound, 0, None, boolean)
-            else:
-                stored = [1 if k.inline else k.need for i, k in enumerate(kids)
-                          if not usable(k, i, atomic)]
-                info[id(node)] = Info(False, False, "", "", False, overflow, depth, bound,
-                                      _need(node, stored), None, boolean)
+        _analyse_tree(tree, sensors, guard, info, local)
     return info
+
+
+def _analyse_tree(tree: A.Expr, sensors: dict[SensorKey, int], guard: set[int],
+                  info: dict[int, Info], local: dict[str, Info]) -> None:
+    """Add the Info of every node of ``tree`` to ``info`` (post-order, explicit stack)."""
+    stack: list[tuple[A.Expr, bool]] = [(tree, False)]
+    while stack:
+        node, ready = stack.pop()
+        if id(node) in info:
+            continue
+        nodes = node.children
+        if nodes and not ready:
+            stack.append((node, True))
+            stack.extend((k, False) for k in nodes)
+            continue
+        if isinstance(node, A.Ref):
+            info[id(node)] = local[node.name]
+            continue
+        kids = [info[id(k)] for k in nodes]
+        boolean = _boolean(node, kids)
+        bound, overflow = _bound(node, kids, boolean)
+        if isinstance(node, A.Sensor):
+            n = sensors[sensor_key(node)]
+            raw = node.type is A.Type.NUM and n not in guard
+            info[id(node)] = Info(True, True, f"s{n}", f"_num(s{n})" if raw else f"s{n}",
+                                  raw, False, 0, bound, 0, None, boolean)
+            continue
+        if not nodes:
+            if isinstance(node, A.Num) and type(node.value) is not float:
+                raise ValueError(f"Num constants must be floats, found {node.value!r}")
+            if isinstance(node, A.Bool) and type(node.value) is not bool:
+                raise TypeError(f"Bool constants must be bools, found {node.value!r}")
+            info[id(node)] = _constant(node.value)  # type: ignore[attr-defined]
+            continue
+        folded = _fold(node, kids)
+        if folded is not None:
+            info[id(node)] = folded
+            continue
+        fast, slow, atomic = template(node)
+        spread = _propagating(node)
+        depth = 1 + max(k.depth for k in kids)
+        inline = depth <= MAX_EXPR_DEPTH and all(
+            k.inline and (k.atomic or i not in atomic) and (not k.pending or i in spread)
+            for i, k in enumerate(kids))
+        if inline:
+            pending = overflow or any(k.pending for k in kids)
+            text = fast.format(*(wrap(k) for k in kids))
+            if pending:
+                slow_text = slow.format(*(wrap(k, slow=True) for k in kids))
+            else:
+                slow_text = text
+            info[id(node)] = Info(True, False, text, slow_text, pending, overflow, depth,
+                                  bound, 0, None, boolean)
+        else:
+            stored = [1 if k.inline else k.need for i, k in enumerate(kids)
+                      if not usable(k, i, atomic)]
+            info[id(node)] = Info(False, False, "", "", False, overflow, depth, bound,
+                                  _need(node, stored), None, boolean)

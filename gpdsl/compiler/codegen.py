@@ -42,7 +42,7 @@ from gpdsl.compiler.analysis import Info, analyse, guarded, template, usable, wr
 from gpdsl.compiler.interpret import SensorKey, sensor_key
 from gpdsl.syntax import ast as A
 
-__all__ = ["compile", "compile_trees", "generate", "CompiledController", "clear_cache",
+__all__ = ["compile", "compile_trees", "generate", "used_lets", "CompiledController", "clear_cache",
            "MAX_BLOCK_DEPTH", "MAX_TABLE", "CACHE_SIZE"]
 
 #: Deepest nesting of generated ``if`` blocks before branches become helper
@@ -108,15 +108,23 @@ class _Emitter:
     """Writes the functions of one controller; one instance per compilation."""
 
     def __init__(self, sensors: dict[SensorKey, int], info: dict[int, Info]) -> None:
-        self.params = ", ".join(f"s{i}" for i in range(len(sensors)))
+        self.sensor_params = [f"s{i}" for i in range(len(sensors))]
+        self.params = ", ".join(self.sensor_params)
+        #: how many let locals (l0, l1, ...) exist where code is being written:
+        #: a helper takes those as parameters, and only those (the others are
+        #: not assigned yet when a let's own body calls it)
+        self.visible = 0
         self.info = info
         self.lines: list[str] = []
-        self.helpers: list[tuple[str, A.Expr]] = []
+        self.helpers: list[tuple[str, A.Expr, int]] = []
+
+    def helper_params(self, visible: int) -> str:
+        return ", ".join([*self.sensor_params, *(f"l{j}" for j in range(visible))])
 
     def helper(self, node: A.Expr) -> str:
         name = f"_h{len(self.helpers)}"
-        self.helpers.append((name, node))
-        return f"{name}({self.params})"
+        self.helpers.append((name, node, self.visible))
+        return f"{name}({self.helper_params(self.visible)})"
 
     def emit(self, root: A.Expr, slot: int, depth: int) -> None:
         """Append statements computing ``root`` into ``t{slot}``, exactly."""
@@ -188,23 +196,53 @@ def _sensor_order(trees: Sequence[A.Expr]) -> dict[SensorKey, int]:
     return found
 
 
-def generate(trees: Sequence[A.Expr], *, raw: bool = False) -> tuple[tuple[SensorKey, ...], str]:
+def used_lets(lets: Sequence[A.Let], trees: Sequence[A.Expr]) -> tuple[A.Let, ...]:
+    """The lets that ``trees`` need, directly or through other lets, in order."""
+    need = {r.name for tree in trees for r in A.refs(tree)}
+    keep = []
+    for lt in reversed(lets):
+        if lt.name in need:
+            keep.append(lt)
+            need.discard(lt.name)  # an earlier let of the same name is shadowed
+            need.update(r.name for r in A.refs(lt.expr))
+    return tuple(reversed(keep))
+
+
+def generate(trees: Sequence[A.Expr], *, raw: bool = False, lets: Sequence[A.Let] = ()
+             ) -> tuple[tuple[SensorKey, ...], str]:
     """Python source for ``trees``: ``(sensors, text)``.
 
     The text defines ``_run(v)``, returning the actuator states (or with
     ``raw`` the root values) of the trees for sensor values ``v``, and the
     helper functions ``_run`` calls where ``if`` blocks would nest too deep.
+
+    The ``lets`` the trees use are computed first, once each, in order, into
+    the locals ``l0``, ``l1``, ...; every reference reads its local (unused
+    lets are not computed at all, and a constant let is folded into its uses).
     """
-    order = _sensor_order(trees)
+    lets = used_lets(lets, trees)
+    bodies = [lt.expr for lt in lets]
+    order = _sensor_order([*bodies, *trees])
     sensors = tuple(order)
-    guard = guarded(trees, order)
-    info = analyse(trees, order, guard)
+    guard = guarded([*bodies, *trees], order)
+    info = analyse(trees, order, guard, lets)
     em = _Emitter(order, info)
     body = em.lines
     if sensors:
         body.append(f"    {em.params}, = v")
     for i in sorted(guard):
         body.append(f"    if not {_FINITE.format(f's{i}')}: s{i} = _num(s{i})")
+    for j, lt in enumerate(lets):
+        em.visible = j
+        root = info[id(lt.expr)]
+        if root.value is not None:
+            continue  # its references are the constant itself
+        if root.inline and not root.pending:
+            body.append(f"    l{j} = {root.fast}")
+        else:
+            em.emit(lt.expr, 0, 1)
+            body.append(f"    l{j} = t0")
+    em.visible = len(lets)
     values = []
     for i, tree in enumerate(trees):
         # Tree i computes into t{i} and up, so earlier roots t0..t{i-1} survive.
@@ -223,9 +261,10 @@ def generate(trees: Sequence[A.Expr], *, raw: bool = False) -> tuple[tuple[Senso
     parts = ["def _run(v):", *body]
     done = 0
     while done < len(em.helpers):
-        name, node = em.helpers[done]
+        name, node, visible = em.helpers[done]
         done += 1
-        em.lines = [f"def {name}({em.params}):"]
+        em.visible = visible  # its own helpers see what it sees
+        em.lines = [f"def {name}({em.helper_params(visible)}):"]
         em.emit(node, 0, 1)
         em.lines.append("    return t0")
         parts += em.lines
@@ -242,18 +281,19 @@ class _Code:
 
 #: Keyed by the trees themselves: structural hashing and equality, so a tree
 #: rebuilt by crossover equal to one seen before is not compiled again.
-_CACHE: OrderedDict[tuple[bool, tuple[A.Expr, ...]], _Code] = OrderedDict()
+_CACHE: OrderedDict[tuple[bool, tuple[A.Let, ...], tuple[A.Expr, ...]], _Code] = \
+    OrderedDict()
 _CACHE_LOCK = threading.Lock()
 
 
-def _build(trees: tuple[A.Expr, ...], raw: bool) -> _Code:
-    key = (raw, trees)
+def _build(trees: tuple[A.Expr, ...], raw: bool, lets: tuple[A.Let, ...] = ()) -> _Code:
+    key = (raw, lets, trees)
     with _CACHE_LOCK:
         hit = _CACHE.get(key)
         if hit is not None:
             _CACHE.move_to_end(key)
             return hit
-    sensors, text = generate(trees, raw=raw)
+    sensors, text = generate(trees, raw=raw, lets=lets)
     namespace = dict(_GLOBALS)
     namespace["_TAB"] = _table(tuple(3 if t.type is A.Type.NUM else 2 for t in trees))
     exec(builtins.compile(text, "<gpdsl controller>", "exec"), namespace)  # noqa: S102  # gen-ok: AST-built code only
@@ -292,6 +332,8 @@ class CompiledController(Protocol):
     components: tuple[str, ...]
     #: The trees, in :attr:`components` order.
     trees: tuple[A.Expr, ...]
+    #: The lets the trees' references name (computed once per call).
+    lets: tuple[A.Let, ...]
     #: The generated Python text (for inspection; never read back from disk).
     source: str
 
@@ -306,22 +348,24 @@ class CompiledController(Protocol):
         types)."""
 
 
-def compile_trees(trees: Sequence[A.Expr], components: Sequence[str] | None = None
-                  ) -> CompiledController:
-    """Compile well-typed trees (no creature needed, no type check done)."""
+def compile_trees(trees: Sequence[A.Expr], components: Sequence[str] | None = None,
+                  lets: Sequence[A.Let] = ()) -> CompiledController:
+    """Compile well-typed trees (no creature needed, no type check done), with
+    the ``lets`` their references name."""
     trees = tuple(trees)
+    lets = tuple(lets)
     names = tuple(components) if components is not None else tuple(
         f"tree{i}" for i in range(len(trees)))
     if len(names) != len(trees):
         raise ValueError(f"{len(trees)} trees but {len(names)} component names")
-    entry = _build(trees, raw=False)
+    entry = _build(trees, False, lets)
     fn: Any = _function(entry, "compiled_controller")
     sensors = entry.sensors
     convert = tuple(S.truth if A.SENSOR_TYPES[k[0]] is A.Type.BOOL else S.num for k in sensors)
 
     def roots(values: Sequence[float | bool]) -> tuple[float | bool, ...]:
         # Compiled on first use (most callers never ask), then called directly.
-        raw = _function(_build(trees, raw=True), "compiled_roots")
+        raw = _function(_build(trees, True, lets), "compiled_roots")
         fn.roots = raw
         return raw(values)  # type: ignore[no-any-return]
 
@@ -329,6 +373,7 @@ def compile_trees(trees: Sequence[A.Expr], components: Sequence[str] | None = No
         return fn([c(state[k]) for c, k in zip(convert, sensors)])  # type: ignore[no-any-return]
 
     fn.sensors, fn.components, fn.trees, fn.source = sensors, names, trees, entry.source
+    fn.lets = lets
     fn.roots, fn.from_state = roots, from_state
     return fn  # type: ignore[no-any-return]
 
@@ -349,4 +394,4 @@ def compile(controller: A.Controller, creature: A.Creature, *,  # noqa: A001
 
         check_controller(controller, creature)
     names = tuple(p.name for p in creature.active)
-    return compile_trees([controller.tree(n) for n in names], names)
+    return compile_trees([controller.tree(n) for n in names], names, controller.lets)

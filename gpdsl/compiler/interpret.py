@@ -8,12 +8,12 @@ and more work) and short-circuits ``if``: only the taken branch is evaluated.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 
 from gpdsl import semantics as S
 from gpdsl.syntax import ast as A
 
-__all__ = ["interpret", "sensor_key", "SensorKey"]
+__all__ = ["interpret", "let_values", "sensor_key", "SensorKey"]
 
 #: A sensor reading is addressed by (sensor kind, part name), e.g. ("angle", "neck").
 SensorKey = tuple[str, str]
@@ -27,12 +27,15 @@ def sensor_key(node: A.Sensor) -> SensorKey:
     return (node.kind, node.args[0] if len(node.args) == 1 else ",".join(node.args))
 
 
-def interpret(expr: A.Expr, state: Mapping[SensorKey, float | bool]) -> float | bool:
-    """The value of ``expr`` when the sensors read ``state``.
+def interpret(expr: A.Expr, state: Mapping[SensorKey, float | bool],
+              env: Mapping[str, float | bool] | None = None) -> float | bool:
+    """The value of ``expr`` when the sensors read ``state`` and the lets it
+    refers to have the values of ``env`` (see :func:`let_values`).
 
     A finite float for a Num tree, a bool for a Bool tree; never raises on any
-    reading (a missing sensor key is a KeyError: that is a caller's bug).
+    reading (a missing sensor key or let is a KeyError: that is a caller's bug).
     """
+    lets: Mapping[str, float | bool] = env or {}
     values: list[float | bool] = []
     todo: list[tuple[int, A.Expr]] = [(_EVAL, expr)]
     while todo:
@@ -43,6 +46,8 @@ def interpret(expr: A.Expr, state: Mapping[SensorKey, float | bool]) -> float | 
             case A.Sensor():
                 reading = state[sensor_key(node)]
                 values.append(S.truth(reading) if node.type is A.Type.BOOL else S.num(reading))
+            case A.Ref(name=name):
+                values.append(lets[name])
             case A.Unary(op=op, operand=x):
                 if step == _EVAL:
                     todo += [(_APPLY, node), (_EVAL, x)]
@@ -64,3 +69,13 @@ def interpret(expr: A.Expr, state: Mapping[SensorKey, float | bool]) -> float | 
                 raise TypeError(f"not an expression node: {type(node).__name__}")
     (result,) = values
     return result
+
+
+def let_values(lets: Iterable[A.Let], state: Mapping[SensorKey, float | bool]
+               ) -> dict[str, float | bool]:
+    """The value of every let, in order (each sees the values of those above it),
+    once: the environment the trees of one control tick are evaluated in."""
+    env: dict[str, float | bool] = {}
+    for lt in lets:
+        env[lt.name] = interpret(lt.expr, state, env)
+    return env

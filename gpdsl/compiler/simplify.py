@@ -17,14 +17,28 @@ never grows a tree. It works bottom-up (:func:`gpdsl.syntax.ast.fold`, no
 recursion) and rewrites each node until no rule applies; rules only build a
 new node *on top of* already simplified subtrees, so the result is a normal
 form and ``simplify`` is idempotent.
+
+:func:`simplify_controller` does the same for a whole controller and its
+shared subexpressions (``let``): it simplifies each let body, inlines a let
+whose body is a constant, a sensor or another reference (its references cost
+no more than it) or that is used only once, and drops the lets nobody uses.
+A reference is exact to replace by its let's body: lets are pure, and every
+reference of one tick reads the same value. Counting a let's body once, the
+controller never grows either.
 """
 
 from __future__ import annotations
 
+from collections import Counter
+from dataclasses import replace as _replace
+from typing import TypeVar
+
 from gpdsl import semantics as S
 from gpdsl.syntax import ast as A
 
-__all__ = ["simplify"]
+__all__ = ["simplify", "simplify_controller"]
+
+_S = TypeVar("_S", A.Let, A.Assign)
 
 _NEGATED = {">": "<=", ">=": "<", "<": ">=", "<=": ">"}
 
@@ -191,3 +205,40 @@ def simplify(tree: A.Expr) -> A.Expr:
     """An equivalent tree, never larger: ``interpret(simplify(t), s) ==
     interpret(t, s)`` for every sensor state ``s``, and ``simplify`` is idempotent."""
     return A.fold(tree, _step)
+
+
+def _cheap(body: A.Expr) -> bool:
+    """A body no larger than a reference to it: inlining it everywhere is free."""
+    return not body.children
+
+
+def simplify_controller(ctl: A.Controller) -> A.Controller:
+    """``ctl`` with every let body and tree simplified, cheap lets and lets used
+    once inlined, unused lets removed (see the module notes). Idempotent; the
+    trees compute the same values in every sensor state. Comments and
+    positions of the statements kept stay with them."""
+    env: dict[str, A.Expr] = {}  # inlined lets -> their (simplified) bodies
+    lets: list[A.Let] = []
+    for lt in ctl.lets:
+        body = simplify(A.substitute(lt.expr, env))
+        if _cheap(body):
+            env[lt.name] = body
+        else:
+            lets.append(lt if body is lt.expr else _with_expr(lt, body))
+    assigns = [_with_expr(a, simplify(A.substitute(a.expr, env))) for a in ctl.assigns]
+    while True:
+        uses = Counter(r.name for st in (*lets, *assigns) for r in A.refs(st.expr))
+        once = next((lt for lt in reversed(lets) if uses[lt.name] <= 1), None)
+        if once is None:
+            break
+        # The last such let first: its one user is a tree or a later let.
+        lets.remove(once)
+        if uses[once.name]:
+            sub = {once.name: once.expr}
+            lets = [_with_expr(lt, simplify(A.substitute(lt.expr, sub))) for lt in lets]
+            assigns = [_with_expr(a, simplify(A.substitute(a.expr, sub))) for a in assigns]
+    return _replace(ctl, lets=tuple(lets), assigns=tuple(assigns))
+
+
+def _with_expr(st: _S, expr: A.Expr) -> _S:
+    return st if st.expr is expr else _replace(st, expr=expr)

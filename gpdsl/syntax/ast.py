@@ -31,14 +31,15 @@ from typing import Any, TypeVar
 from gpdsl.errors import Pos
 
 __all__ = [
-    "Type", "Expr", "Num", "Bool", "Sensor", "Unary", "Binary", "If",
+    "Type", "Expr", "Num", "Bool", "Sensor", "Ref", "Unary", "Binary", "If",
     "UNARY_NUM_OPS", "UNARY_BOOL_OPS", "ARITH_OPS", "COMPARE_OPS", "LOGIC_OPS",
     "BINARY_FAMILIES", "SENSORS", "SENSOR_TYPES", "SENSOR_ARGS",
     # re-exported from gpdsl.syntax.decls:
     "Point", "Bone", "Joint", "Spring", "Claw", "AngularSpring", "Motor", "Setting",
-    "Part", "ActivePart", "Creature", "Assign", "Controller", "Sequence", "OpTable",
+    "Part", "ActivePart", "Creature", "Assign", "Let", "Controller", "Sequence", "OpTable",
     "Command", "Module", "Decl", "SETTINGS", "STATES",
-    "walk", "fold", "get", "replace", "size", "depth", "dump", "Path",
+    "walk", "fold", "get", "replace", "size", "depth", "dump", "Path", "refs",
+    "substitute",
 ]
 
 Path = tuple[int, ...]
@@ -227,6 +228,23 @@ class Sensor(Expr):
 
 
 @dataclass(frozen=True, slots=True, eq=False, repr=False)
+class Ref(Expr):
+    """A reference to a shared subexpression, ``let name = ...``, of the same
+    controller. A leaf: its value is the let's, computed once per control tick.
+    It carries the let's type so that every pass typing a tree (the printer's
+    layout, the GA's typed cuts) needs no table of lets; the parser sets it
+    from the let, and the checker verifies it."""
+
+    name: str
+    type: Type  # a field here, where the other nodes compute it
+    pos: Pos | None = field(default=None, compare=False)
+    _hash: int | None = field(default=None, init=False, compare=False)
+
+    def _label(self) -> tuple[Any, ...]:
+        return ("Ref", self.name, self.type)
+
+
+@dataclass(frozen=True, slots=True, eq=False, repr=False)
 class Unary(Expr):
     """``not x``, ``-x`` or a math function ``sin cos sqrt log exp``."""
 
@@ -408,6 +426,34 @@ def depth(tree: Expr) -> int:
     return best
 
 
+def refs(tree: Expr) -> Iterator[Ref]:
+    """Every :class:`Ref` of ``tree``, in pre-order."""
+    stack = [tree]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, Ref):
+            yield node
+        else:
+            stack.extend(reversed(node.children))
+
+
+def substitute(tree: Expr, env: dict[str, Expr]) -> Expr:
+    """``tree`` with every :class:`Ref` named in ``env`` replaced by its value
+    there (the let's body, usually). Only the nodes above a replaced reference
+    are rebuilt; a tree with nothing to replace comes back as it is."""
+    if not env:
+        return tree
+
+    def step(node: Expr, kids: list[Expr]) -> Expr:
+        if isinstance(node, Ref):
+            return env.get(node.name, node)
+        if any(k is not c for k, c in zip(kids, node.children)):
+            return node.with_children(tuple(kids))
+        return node
+
+    return fold(tree, step)
+
+
 def _dump_leaf(node: Expr) -> str:
     if isinstance(node, Num):
         return f"Num({node.value!r})"
@@ -415,6 +461,8 @@ def _dump_leaf(node: Expr) -> str:
         return f"Bool({node.value!r})"
     if isinstance(node, Sensor):
         return f"Sensor({node.kind!r}, {node.args!r})"
+    if isinstance(node, Ref):
+        return f"Ref({node.name!r}, {node.type!r})"
     return type(node).__name__ + "()"
 
 
@@ -437,5 +485,5 @@ def dump(tree: Expr) -> str:
 # Declarations live in their own module; they are part of the AST's public face.
 from gpdsl.syntax.decls import (  # noqa: E402
     SETTINGS, STATES, ActivePart, AngularSpring, Assign, Bone, Claw, Command, Controller,
-    Creature, Decl, Joint, Module, Motor, OpTable, Part, Point, Sequence, Setting, Spring,
+    Creature, Decl, Joint, Let, Module, Motor, OpTable, Part, Point, Sequence, Setting, Spring,
 )

@@ -67,7 +67,10 @@ def _statements(decl: A.Decl) -> tuple[Any, ...]:
     if isinstance(decl, A.Creature):
         return decl.body
     if isinstance(decl, A.Controller):
-        return decl.assigns
+        if not decl.lets:
+            return decl.assigns
+        # Lets and assignments may interleave in the source: attach in source order.
+        return tuple(sorted((*decl.lets, *decl.assigns), key=lambda st: _span(st)[:2]))
     return ()
 
 
@@ -143,8 +146,12 @@ def attach_comments(module: A.Module, text: str) -> A.Module:
                 if (s.leading or s.trailing) else st
                 for st, s in zip(stmts, ss)
             )
-            field = "body" if isinstance(decl, A.Creature) else "assigns"
-            decl = dataclasses.replace(decl, **{field: new_stmts})
+            if isinstance(decl, A.Creature):
+                decl = dataclasses.replace(decl, body=new_stmts)
+            else:
+                decl = dataclasses.replace(
+                    decl, lets=tuple(st for st in new_stmts if isinstance(st, A.Let)),
+                    assigns=tuple(st for st in new_stmts if isinstance(st, A.Assign)))
         if ds.leading or ds.trailing or ds.header or ds.closing:
             decl = dataclasses.replace(
                 decl, leading=tuple(ds.leading), trailing=ds.trailing,

@@ -17,7 +17,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "Point", "Bone", "Joint", "Spring", "Claw", "AngularSpring", "Motor", "Setting",
-    "Part", "ActivePart", "Creature", "Assign", "Controller", "Sequence", "OpTable",
+    "Part", "ActivePart", "Creature", "Assign", "Let", "Controller", "Sequence", "OpTable",
     "Command", "Module", "Decl", "SETTINGS", "STATES",
 ]
 
@@ -189,14 +189,33 @@ class Assign(_Stmt):
 
 
 @dataclass(frozen=True, slots=True)
+class Let(_Stmt):
+    """``let name = expression``: a shared subexpression of a tree controller,
+    computed once per control tick; its trees (and later lets) read it through
+    :class:`~gpdsl.syntax.ast.Ref` leaves."""
+
+    name: str
+    expr: Expr
+
+
+@dataclass(frozen=True, slots=True)
 class Controller(_Decl):
     """Expression trees, one per active component of ``creature``. ``every`` is the
-    control period in seconds (``None``: every physics step)."""
+    control period in seconds (``None``: every physics step). ``lets`` are the
+    shared subexpressions, in order: each may use the ones before it, and every
+    tree may use all of them."""
 
     name: str
     creature: str
     assigns: tuple[Assign, ...]
     every: float | None = None
+    lets: tuple[Let, ...] = ()
+
+    def let(self, name: str) -> Let:
+        for lt in self.lets:
+            if lt.name == name:
+                return lt
+        raise KeyError(name)
 
     def tree(self, component: str) -> Expr:
         for a in self.assigns:

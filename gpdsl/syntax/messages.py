@@ -79,12 +79,6 @@ def _syntax_message(err: UnexpectedInput, lark: Lark) -> str:
     assert isinstance(err, UnexpectedToken)
     expected = sorted({_describe_terminal(t, lark) for t in err.expected if not t.startswith("__")})
     found = _describe_token(err.token)
-    prev = getattr(err, "token_history", None) or []
-    if expected == ["'('"] and prev and prev[-1].type == "NAME":
-        return (
-            f"a bare name ('{prev[-1].value}') is not an expression; read a part with "
-            "contact(bone), angle(joint) or elevation(bone)"
-        )
     if len(expected) > 8:
         return f"unexpected {found}"
     return f"unexpected {found}; expected {' or '.join(expected) if len(expected) < 3 else ', '.join(expected)}"

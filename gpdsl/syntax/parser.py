@@ -50,7 +50,7 @@ from gpdsl.syntax.prescan import (KEYWORDS, LINE_BREAKS, MATH_FUNCTIONS, MAX_DEP
 from gpdsl.syntax.comments import attach_comments
 from gpdsl.syntax.messages import error_pos, syntax_error
 
-__all__ = ["parse", "load", "grammar", "MAX_DEPTH", "KEYWORDS", "MAX_SOURCE_BYTES",
+__all__ = ["parse", "load", "grammar", "resolve_lets", "MAX_DEPTH", "KEYWORDS", "MAX_SOURCE_BYTES",
            "LINE_BREAKS"]
 
 _WHERE = ("start", "mid", "end")
@@ -98,14 +98,21 @@ def _tpos(tok: Token) -> Pos:
     return Pos(tok.line or 0, tok.column or 0, tok.end_line, tok.end_column)
 
 
-class _NameArg:
-    """A bare name as a call argument: the part a sensor reads."""
+class _Name(A.Expr):
+    """A bare name while its controller is still being parsed: a part's name when
+    it is a sensor's argument, else a reference to a let, resolved (to an
+    :class:`~gpdsl.syntax.ast.Ref` of the let's type) once the controller's
+    statements are all known. Never escapes the parser."""
 
-    __slots__ = ("name", "pos")
+    __slots__ = ("name", "pos", "_hash")
 
     def __init__(self, name: str, pos: Pos) -> None:
         self.name = name
         self.pos = pos
+        self._hash = None
+
+    def _label(self) -> tuple[Any, ...]:
+        return ("Name", self.name)
 
 
 class _Located(Exception):
@@ -239,19 +246,21 @@ class _ToAst(Transformer_NonRecursive):
 
     # --- controllers ---
     def controller(self, meta: Any, ch: list) -> A.Controller:
-        name, creature, every, *assigns = ch
+        name, creature, every, *statements = ch
+        lets, assigns = resolve_lets(statements)
         return A.Controller(
-            _name(name), _name(creature), tuple(assigns), every, pos=_pos(meta)
+            _name(name), _name(creature), assigns, every, lets, pos=_pos(meta)
         )
 
     def assign(self, meta: Any, ch: list) -> A.Assign:
         target, expr = ch
-        if isinstance(expr, _NameArg):  # pragma: no cover - the grammar forbids it
-            _fail("a bare name is not an expression", expr.pos)
-        if A.depth(expr) > MAX_DEPTH:
-            _fail(f"expression nested too deeply (the limit is {MAX_DEPTH} levels)",
-                  _pos(meta))
+        _shallow(expr, meta)
         return A.Assign(_name(target), expr, pos=_pos(meta))
+
+    def let(self, meta: Any, ch: list) -> A.Let:
+        name, expr = ch
+        _shallow(expr, meta)
+        return A.Let(_name(name), expr, pos=_pos(meta))
 
     def sequence(self, meta: Any, ch: list) -> tuple:
         name, creature, every, *commands = ch
@@ -317,13 +326,11 @@ class _ToAst(Transformer_NonRecursive):
         c, t, e = (self._expr(x, "if") for x in ch)
         return A.If(c, t, e, _pos(meta))
 
-    def name_arg(self, meta: Any, ch: list) -> _NameArg:
-        return _NameArg(str(ch[0].value), _tpos(ch[0]))
+    def ref(self, meta: Any, ch: list) -> _Name:
+        return _Name(_name(ch[0]), _tpos(ch[0]))
 
     def _expr(self, x: Any, where: str) -> A.Expr:
-        if isinstance(x, _NameArg):  # pragma: no cover - only calls take names
-            _fail(f"a bare name is not an expression ({where})", x.pos)
-        return x
+        return x  # kept as the one place a child becomes an operand
 
     def call(self, meta: Any, ch: list) -> A.Expr:
         fn, *args = ch
@@ -334,11 +341,6 @@ class _ToAst(Transformer_NonRecursive):
             if len(args) != 1:
                 _fail(f"{name} takes 1 argument, {len(args)} given", pos, DslTypeError)
             (arg,) = args
-            if isinstance(arg, _NameArg):
-                _fail(
-                    f"{name} expects a number expression, found the name '{arg.name}'",
-                    arg.pos, DslTypeError,
-                )
             return A.Unary(name, arg, pos)
         if name in A.SENSORS:
             kinds = A.SENSOR_ARGS[name]
@@ -347,7 +349,7 @@ class _ToAst(Transformer_NonRecursive):
                 _fail(f"{name} takes {want}, {len(args)} argument(s) given", pos, DslTypeError)
             names = []
             for arg, kind in zip(args, kinds):
-                if not isinstance(arg, _NameArg):
+                if not isinstance(arg, _Name):
                     _fail(f"{name} expects a {kind} name, found an expression",
                           getattr(arg, "pos", pos), DslTypeError)
                 names.append(arg.name)
@@ -357,6 +359,78 @@ class _ToAst(Transformer_NonRecursive):
 
     def start(self, meta: Any, ch: list) -> list:
         return ch
+
+
+def _shallow(expr: A.Expr, meta: Any) -> None:
+    if A.depth(expr) > MAX_DEPTH:
+        _fail(f"expression nested too deeply (the limit is {MAX_DEPTH} levels)", _pos(meta))
+
+
+def resolve_lets(statements: list[A.Let | A.Assign]
+                 ) -> tuple[tuple[A.Let, ...], tuple[A.Assign, ...]]:
+    """A controller's statements, in source order, split into its lets and its
+    assignments, every bare name turned into a :class:`~gpdsl.syntax.ast.Ref`.
+
+    A statement sees the lets above it (so a let cannot use itself or a later
+    let, and there are no cycles); a let's type is its body's. The first
+    mistake is raised, at the name."""
+    scope: dict[str, A.Let] = {}
+    later = {st.name: st for st in reversed(statements) if isinstance(st, A.Let)}
+    lets: list[A.Let] = []
+    assigns: list[A.Assign] = []
+    for st in statements:
+        if isinstance(st, A.Let):
+            if st.name in scope:
+                first = scope[st.name]
+                line = f" on line {first.pos.line}" if first.pos else ""
+                _fail(f"duplicate let '{st.name}': already defined{line}", st.pos,
+                      DslTypeError)
+            body = _resolve(st.expr, scope, later, st.name)
+            st = A.Let(st.name, body, pos=st.pos)
+            scope[st.name] = st
+            lets.append(st)
+        else:
+            body = _resolve(st.expr, scope, later, None)
+            assigns.append(st if body is st.expr else A.Assign(st.target, body, pos=st.pos))
+    return tuple(lets), tuple(assigns)
+
+
+def _resolve(tree: A.Expr, scope: dict[str, A.Let], later: dict[str, A.Let],
+             defining: str | None) -> A.Expr:
+    """``tree`` with its bare names bound to the lets of ``scope`` (iterative;
+    a tree without names comes back as it is)."""
+    if not any(isinstance(n, _Name) for _, n in A.walk(tree)):
+        return tree
+
+    def step(node: A.Expr, kids: list[A.Expr]) -> A.Expr:
+        if isinstance(node, _Name):
+            found = scope.get(node.name)
+            if found is None:
+                _fail(_unbound(node.name, scope, later, defining), node.pos, DslTypeError)
+            return A.Ref(node.name, found.expr.type, node.pos)
+        if any(k is not c for k, c in zip(kids, node.children)):
+            return node.with_children(tuple(kids))
+        return node
+
+    return A.fold(tree, step)
+
+
+def _unbound(name: str, scope: dict[str, A.Let], later: dict[str, A.Let],
+             defining: str | None) -> str:
+    if name == defining:
+        return (f"let '{name}' uses itself; a let may use only the lets defined above it "
+                "(there are no recursive lets)")
+    if name in later:
+        at = later[name].pos
+        line = f" (on line {at.line})" if at else ""
+        return (f"'{name}' is used before its let{line}; a name must be defined by a "
+                "'let' above its first use")
+    close = difflib.get_close_matches(name, list(scope), n=1)
+    if close:
+        return f"unknown name '{name}'; did you mean '{close[0]}'?"
+    return (f"unknown name '{name}': a bare name must be a let of this controller, "
+            "defined above its use; read a part with contact(bone), angle(joint) or "
+            "elevation(bone)")
 
 
 # --- fast checks before lark ---------------------------------------------------------

@@ -39,7 +39,7 @@ MATH_FUNCTIONS = ("sin", "cos", "sqrt", "log", "exp")
 KEYWORDS = frozenset(
     """creature controller sequence for every bone joint spring claw angular motor
     mass radius friction limit stiffness damping lengths angles speed torque floor
-    gravity duration if then else and or xor not true false nop""".split()
+    gravity duration if then else and or xor not true false nop let""".split()
 ) | frozenset(MATH_FUNCTIONS) | frozenset(A.SENSORS)
 
 

@@ -18,8 +18,8 @@ Every word joined in front of a child (``if ``, ``then ``, ``else ``,
 start on its line opens parentheses (``not (``, ``-(``) instead.
 
 **The width is a guarantee.** No line is longer than ``width`` unless it holds a
-single item that is too long for any line: a number or a sensor reading such as
-``elevation(b)`` (after at most the operator that joins it to the line before),
+single item that is too long for any line: a number, a let's name or a sensor
+reading such as ``elevation(b)`` (after at most the operator that joins it to the line before),
 or, in a declaration, one word (a name, or a number with the ``(`` ``,`` ``)``
 stuck to it). Comments are kept as written and do not count.
 
@@ -116,6 +116,8 @@ def _leaf(node: A.Expr) -> str:
         return "true" if node.value else "false"
     if isinstance(node, A.Sensor):
         return f"{node.kind}({', '.join(node.args)})"
+    if isinstance(node, A.Ref):
+        return node.name
     raise TypeError(f"not an expression node: {node!r}")
 
 
@@ -427,8 +429,10 @@ def _with_comments(stmt: A._Stmt, lines: list[str], indent: str) -> list[str]:
     return out
 
 
-def _assign(a: A.Assign, width: int, indent: str = INDENT) -> list[str]:
-    head = f"{indent}{a.target} = "
+def _assign(a: A.Assign | A.Let, width: int, indent: str = INDENT) -> list[str]:
+    """An assignment or a let: on one line if it fits, else the expression laid
+    out below its head, one level in."""
+    head = f"{indent}let {a.name} = " if isinstance(a, A.Let) else f"{indent}{a.target} = "
     widths = _Widths(a.expr)
     if len(head) + widths(a.expr) <= width:
         return [head + _flat(a.expr)]
@@ -461,7 +465,7 @@ def _decl(decl: A.Decl, width: int) -> list[str]:
         for p in decl.body:
             lines.extend(_with_comments(p, _part_lines(p, width), INDENT))
     elif isinstance(decl, A.Controller):
-        for a in decl.assigns:
+        for a in (*decl.lets, *decl.assigns):  # lets first: a let is seen by all below it
             lines.extend(_with_comments(a, _assign(a, width), INDENT))
     elif decl.codes:
         words = [[decl.table.name(code)] for code in decl.codes]
@@ -480,7 +484,7 @@ def format(node: object, width: int = WIDTH) -> str:
         return "\n\n".join(blocks) + "\n" if blocks else ""
     if isinstance(node, (A.Creature, A.Controller, A.Sequence)):
         return "\n".join(_decl(node, width)) + "\n"
-    if isinstance(node, A.Assign):
+    if isinstance(node, (A.Assign, A.Let)):
         return "\n".join(_assign(node, width, indent="")) + "\n"
     if isinstance(node, A.Expr):
         return format_expr(node, width)

@@ -19,10 +19,12 @@ first item names the node kind; the arity follows from the kind, so no nesting
 is needed and the JSON stays two levels deep however deep the tree is::
 
     ["Binary", "+"]  ["Unary", "sin"]  ["If"]
-    ["Num", 2.0]  ["Bool", true]  ["Sensor", "angle", "fl_hip"]
+    ["Num", 2.0]  ["Bool", true]  ["Sensor", "angle", "fl_hip"]  ["Ref", "back", "Bool"]
 
 A controller is ``{"wire": 1, "kind": "controller", "name", "creature",
-"every", "trees": [[target, nodes], ...]}``; a sequence is ``{"wire": 1,
+"every", "trees": [[target, nodes], ...]}``, with ``"lets": [[name, nodes],
+...]`` in order when it has any (so a controller without lets is sent exactly
+as before lets existed); a sequence is ``{"wire": 1,
 "kind": "sequence", "name", "creature", "every", "table": [[component, kind,
 state, index], ...], "codes": [...]}``. Encoding and decoding both use
 explicit stacks (no recursion over trees). Positions and comments are not
@@ -45,6 +47,7 @@ WIRE_VERSION = 1
 
 _UNARY_OPS = frozenset(A.UNARY_NUM_OPS + A.UNARY_BOOL_OPS)
 _BINARY_OPS = frozenset(A.ARITH_OPS + A.COMPARE_OPS + A.LOGIC_OPS)
+_TYPES = {t.value: t for t in A.Type}
 
 
 def _node(node: A.Expr) -> list[Any]:
@@ -61,6 +64,8 @@ def _node(node: A.Expr) -> list[Any]:
             return ["Binary", op]
         case A.If():
             return ["If"]
+        case A.Ref(name=name, type=t):
+            return ["Ref", name, t.value]
     raise TypeError(f"not an expression node: {type(node).__name__}")
 
 
@@ -84,6 +89,8 @@ def encode(genotype: A.Controller | A.Sequence) -> str:
         doc = {"wire": WIRE_VERSION, "kind": "controller", "name": genotype.name,
                "creature": genotype.creature, "every": genotype.every,
                "trees": [[a.target, encode_tree(a.expr)] for a in genotype.assigns]}
+        if genotype.lets:
+            doc["lets"] = [[lt.name, encode_tree(lt.expr)] for lt in genotype.lets]
     elif isinstance(genotype, A.Sequence):
         doc = {"wire": WIRE_VERSION, "kind": "sequence", "name": genotype.name,
                "creature": genotype.creature, "every": genotype.every,
@@ -119,6 +126,8 @@ def _leaf_or_op(item: Any, stack: list[A.Expr]) -> A.Expr:
             and n - 2 == len(A.SENSOR_ARGS[item[1]]) \
             and all(isinstance(a, str) for a in item[2:]):
         return A.Sensor(item[1], tuple(item[2:]))
+    if kind == "Ref" and n == 3 and isinstance(item[1], str) and item[2] in _TYPES:
+        return A.Ref(item[1], _TYPES[item[2]])
     arity = {"Unary": 1, "Binary": 2, "If": 3}.get(kind)
     if arity is None or n != (1 if kind == "If" else 2):
         raise _bad(f"unknown node {item!r}")
@@ -157,6 +166,12 @@ def _every(doc: dict[str, Any]) -> float | None:
     return None if every is None else _number(every, "every")
 
 
+def _entry(entry: Any, what: str) -> tuple[str, A.Expr]:
+    if not (isinstance(entry, list) and len(entry) == 2 and isinstance(entry[0], str)):
+        raise _bad(f"a tree entry must be [{what}, nodes], found {entry!r}"[:200])
+    return entry[0], decode_tree(entry[1])
+
+
 def decode(text: str) -> A.Controller | A.Sequence:
     """The controller or sequence of a wire text. Raises ValueError for anything
     that :func:`encode` could not have written (it never evaluates anything)."""
@@ -174,12 +189,12 @@ def decode(text: str) -> A.Controller | A.Sequence:
         trees = doc.get("trees")
         if not isinstance(trees, list):
             raise _bad("trees must be a list")
-        assigns = []
-        for entry in trees:
-            if not (isinstance(entry, list) and len(entry) == 2 and isinstance(entry[0], str)):
-                raise _bad(f"a tree entry must be [target, nodes], found {entry!r}"[:200])
-            assigns.append(A.Assign(entry[0], decode_tree(entry[1])))
-        return A.Controller(name, creature, tuple(assigns), _every(doc))
+        lets = doc.get("lets", [])
+        if not isinstance(lets, list):
+            raise _bad("lets must be a list")
+        assigns = tuple(A.Assign(*_entry(e, "target")) for e in trees)
+        return A.Controller(name, creature, assigns, _every(doc),
+                            tuple(A.Let(*_entry(e, "name")) for e in lets))
     if kind == "sequence":
         table, codes = doc.get("table"), doc.get("codes")
         if not isinstance(table, list) or not isinstance(codes, list):
