@@ -1,4 +1,5 @@
-"""Warnings: creatures that check but cannot do what their actuators promise.
+"""Warnings: creatures that check but cannot do what their actuators promise,
+and controllers' lets that no tree uses.
 
 :func:`warnings` runs after :func:`gpdsl.types.check` (``gpdsl check`` prints
 what it finds as ``FILE:LINE:COL: warning: MESSAGE``). A warning is only given
@@ -99,7 +100,7 @@ from gpdsl.errors import DslTypeError, DslWarning, Pos
 from gpdsl.syntax import ast as A
 from gpdsl.types import check_creature, point_xy
 
-__all__ = ["warnings", "creature_warnings"]
+__all__ = ["warnings", "creature_warnings", "controller_warnings"]
 
 _XY = tuple[float, float]
 
@@ -281,6 +282,22 @@ def creature_warnings(creature: A.Creature, filename: str = "<string>",
     return [DslWarning.at(msg, pos, filename, text) for pos, msg in _rules(creature)]
 
 
+def controller_warnings(ctl: A.Controller, filename: str = "<string>",
+                        text: str | None = None) -> list[DslWarning]:
+    """A let no tree needs (directly or through other lets): computed for
+    nothing, and most likely a tree that was meant to use it does not."""
+    needed = {lt.name for lt in A.needed_lets(ctl.lets, [a.expr for a in ctl.assigns])}
+    used = {r.name for st in (*ctl.lets, *ctl.assigns) for r in A.refs(st.expr)}
+    out = []
+    for lt in ctl.lets:
+        if lt.name in needed:
+            continue
+        why = ("is used only by lets that no tree uses" if lt.name in used
+               else "is never used")
+        out.append(DslWarning.at(f"let '{lt.name}' {why}", lt.pos, filename, text))
+    return out
+
+
 def warnings(module: A.Module) -> list[DslWarning]:
     """Every warning of ``module``, in source order; never raises.
 
@@ -289,6 +306,9 @@ def warnings(module: A.Module) -> list[DslWarning]:
     geometry (the checker's errors say the rest).
     """
     out: list[DslWarning] = []
-    for c in module.creatures:
-        out += creature_warnings(c, module.filename, module.source)
+    for d in module.decls:
+        if isinstance(d, A.Creature):
+            out += creature_warnings(d, module.filename, module.source)
+        elif isinstance(d, A.Controller):
+            out += controller_warnings(d, module.filename, module.source)
     return out

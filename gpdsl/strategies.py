@@ -13,7 +13,9 @@ and they compose. Use them to fuzz your own GP operators::
 
 Trees are generated under a *size budget* (a depth limit alone explodes) and
 are typed by construction. They shrink well: towards leaves, constants towards
-``0.0`` and ``false``, sensors towards the first part.
+``0.0`` and ``false``, sensors towards the first part. Controllers sometimes
+have shared subexpressions (``let``), used as leaves by the later lets and the
+trees; they shrink towards none.
 """
 
 from __future__ import annotations
@@ -59,9 +61,11 @@ def _sensor_leaves(creature: A.Creature, typ: Type) -> list[A.Sensor]:
 
 @st.composite
 def _tree(draw: Any, creature: A.Creature, typ: Type, max_depth: int, max_size: int,
-          sensors: bool) -> A.Expr:
+          sensors: bool, refs: tuple[A.Ref, ...] = ()) -> A.Expr:
     budget = [draw(st.integers(1, max_size))]
-    leaves = {t: (_sensor_leaves(creature, t) if sensors else []) for t in Type}
+    leaves: dict[Type, list[A.Expr]] = {
+        t: [*(_sensor_leaves(creature, t) if sensors else []),
+            *(r for r in refs if r.type is t)] for t in Type}
 
     def leaf(t: Type) -> A.Expr:
         options = leaves[t]
@@ -102,28 +106,45 @@ def _tree(draw: Any, creature: A.Creature, typ: Type, max_depth: int, max_size: 
 
 
 def expressions(creature: A.Creature, type: Type = Type.NUM, *, max_depth: int = 6,
-                max_size: int = 40, sensors: bool = True) -> st.SearchStrategy[A.Expr]:
-    """Well-typed expression trees of ``type`` over ``creature``'s sensors."""
-    return _tree(creature, type, max_depth, max_size, sensors)
+                max_size: int = 40, sensors: bool = True, refs: tuple[A.Ref, ...] = ()
+                ) -> st.SearchStrategy[A.Expr]:
+    """Well-typed expression trees of ``type`` over ``creature``'s sensors and the
+    references ``refs`` (to lets the caller defines)."""
+    return _tree(creature, type, max_depth, max_size, sensors, tuple(refs))
+
+
+#: Let names: never a part name of :func:`creatures` (whose names end in digits
+#: after ``p``, ``class_``, ``__dunder`` or ``import``), sometimes Python words.
+_LET_NAMES = ("x", "back", "def_", "_t", "None_")
+
+
+@st.composite
+def _controller(draw: Any, creature: A.Creature, name: str, max_depth: int, max_size: int,
+                max_lets: int) -> A.Controller:
+    from gpdsl.types import root_type
+
+    lets: list[A.Let] = []
+    refs: list[A.Ref] = []
+    for i in range(draw(st.integers(0, max_lets))):
+        typ = draw(st.sampled_from(list(Type)))
+        lname = f"{_LET_NAMES[i % len(_LET_NAMES)]}{i}"
+        body = draw(_tree(creature, typ, max_depth, max_size, True, tuple(refs)))
+        lets.append(A.Let(lname, body))
+        refs.append(A.Ref(lname, body.type))
+    assigns = tuple(
+        A.Assign(p.name, draw(_tree(creature, root_type(p), max_depth, max_size, True,
+                                    tuple(refs))))
+        for p in creature.active)
+    every = draw(st.none() | st.sampled_from([0.05, 0.1, 0.25]))
+    return A.Controller(name, creature.name, assigns, every, tuple(lets))
 
 
 def controllers(creature: A.Creature, *, name: str = "evolved", max_depth: int = 6,
-                max_size: int = 30) -> st.SearchStrategy[A.Controller]:
-    """Tree controllers: one well-typed tree per active component of ``creature``."""
-    from gpdsl.types import root_type
-
-    parts = creature.active
-    trees = st.tuples(*(
-        expressions(creature, root_type(p), max_depth=max_depth, max_size=max_size)
-        for p in parts
-    ))
-    every = st.none() | st.sampled_from([0.05, 0.1, 0.25])
-    return st.builds(
-        lambda ts, ev: A.Controller(
-            name, creature.name, tuple(A.Assign(p.name, t) for p, t in zip(parts, ts)), ev
-        ),
-        trees, every,
-    )
+                max_size: int = 30, max_lets: int = 3) -> st.SearchStrategy[A.Controller]:
+    """Tree controllers: one well-typed tree per active component of ``creature``,
+    and up to ``max_lets`` lets (shared subexpressions), each of a random type,
+    that the later lets and the trees may use as leaves (a let may be unused)."""
+    return _controller(creature, name, max_depth, max_size, max_lets)
 
 
 def sequences(creature: A.Creature, *, name: str = "evolved", max_length: int = 40,

@@ -20,7 +20,7 @@ from gpdsl import semantics as S
 from gpdsl.compiler import codegen
 from gpdsl.compiler.analysis import MAX_EXPR_DEPTH
 from gpdsl.compiler.codegen import MAX_BLOCK_DEPTH, compile_trees
-from gpdsl.compiler.interpret import interpret, sensor_key
+from gpdsl.compiler.interpret import interpret, let_values, sensor_key
 from gpdsl.errors import DslError, DslTypeError
 from gpdsl.syntax import ast as A
 from gpdsl.syntax.ast import Type
@@ -41,9 +41,10 @@ def distinct_sensors(trees: tuple[A.Expr, ...]) -> list[tuple[str, str]]:
 
 
 def assert_agrees(ctl: codegen.CompiledController, trees: tuple[A.Expr, ...],
-                  state: dict) -> None:
+                  state: dict, lets: tuple[A.Let, ...] = ()) -> None:
     values = [state[k] for k in ctl.sensors]
-    want = tuple(interpret(t, state) for t in trees)
+    env = let_values(lets, state)
+    want = tuple(interpret(t, state, env) for t in trees)
     got = ctl.roots(values)
     assert len(got) == len(want)
     for w, g in zip(want, got):
@@ -70,9 +71,11 @@ def test_compiled_controllers_agree_with_the_interpreter(case: tuple) -> None:
     ctl = gpdsl.compile(controller, c)
     trees = tuple(controller.tree(p.name) for p in c.active)
     assert ctl.components == tuple(p.name for p in c.active)
-    assert list(ctl.sensors) == distinct_sensors(trees)
+    # The lets the trees need are computed first: their sensors come first.
+    needed = A.needed_lets(controller.lets, trees)
+    assert list(ctl.sensors) == distinct_sensors((*(lt.expr for lt in needed), *trees))
     for state in states:
-        assert_agrees(ctl, trees, state)
+        assert_agrees(ctl, trees, state, controller.lets)
 
 
 @st.composite

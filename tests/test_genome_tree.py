@@ -16,6 +16,7 @@ from gpdsl.genome import (
     Limits, cross_controllers, cross_trees, crossover_points, mutate_controller, mutate_tree,
 )
 from gpdsl.genome.tree import _mutate_node, _parts  # one node's mutation on its own
+from gpdsl.genome.tree import lets_scope, refs_fit
 from gpdsl.syntax import ast as A
 from gpdsl.syntax.ast import Type
 from gpdsl.types import check_controller, check_expr
@@ -181,10 +182,18 @@ def test_controller_crossover_crosses_each_component_with_itself(family, seed):
     rng = np.random.default_rng(seed)
     for a in mom.assigns:
         b, s = cross_trees(a.expr, dad.tree(a.target), rng)
+        # a child whose graft names a let its parent lacks keeps its parent's tree
+        kept = refs_fit(b, lets_scope(mom)), refs_fit(s, lets_scope(dad))
+        b = b if kept[0] else a.expr
+        s = s if kept[1] else dad.tree(a.target)
         assert bro.tree(a.target) == b and sis.tree(a.target) == s
         # never a node from another component's trees
-        assert (labels(a.expr) + labels(dad.tree(a.target))
-                == labels(bro.tree(a.target)) + labels(sis.tree(a.target)))
+        both = labels(a.expr) + labels(dad.tree(a.target))
+        if all(kept):
+            assert both == labels(bro.tree(a.target)) + labels(sis.tree(a.target))
+        else:
+            assert labels(bro.tree(a.target)) <= both and labels(sis.tree(a.target)) <= both
+    assert (bro.lets, sis.lets) == (mom.lets, dad.lets)
     assert_round_trips(creature, bro, sis)
 
 
@@ -242,7 +251,10 @@ def test_controller_mutation_is_well_typed_and_reproducible(family, seed, p_mut)
     check_controller(child, creature)
     assert child == mutate_controller(ctl, creature, np.random.default_rng(seed), p_mut)
     assert [a.target for a in child.assigns] == [a.target for a in ctl.assigns]
+    assert [lt.name for lt in child.lets] == [lt.name for lt in ctl.lets]
     rng = np.random.default_rng(seed)
+    for lt in ctl.lets:  # the let bodies first, then the trees
+        assert child.let(lt.name).expr == mutate_tree(lt.expr, creature, rng, p_mut)
     for a in ctl.assigns:
         assert child.tree(a.target) == mutate_tree(a.expr, creature, rng, p_mut)
     assert_round_trips(creature, child)

@@ -159,8 +159,9 @@ def test_generated_programs_have_no_error_token(data) -> None:
     toks = tokens("\n".join(format(d) for d in decls))
     assert not [v for t, v in toks if t in Error]
     assert [v for t, v in toks if t in Name.Class] == [d.name for d in decls]
+    lets = [lt.name for lt in decls[1].lets] if len(decls) > 1 else []
     assert [v for t, v in toks if t in Name.Variable] == [
-        p.name for p in creature.body if hasattr(p, "name")]
+        p.name for p in creature.body if hasattr(p, "name")] + lets
 
 
 @pytest.mark.parametrize("word", GRAMMAR_WORDS)
@@ -180,7 +181,7 @@ def test_every_symbol_of_the_grammar_is_one_operator_or_punctuation_token(symbol
 def test_every_reserved_word_has_its_class() -> None:
     assert len(GRAMMAR_WORDS) > 30
     expected = {**{w: Keyword for w in L.OTHER_KEYWORDS + L.PARTS},
-                **{w: Keyword.Declaration for w in L.DECLARATIONS},
+                **{w: Keyword.Declaration for w in (*L.DECLARATIONS, *L.LETS)},
                 **{w: Operator.Word for w in ("and", "or", "xor", "not")},
                 **{w: Keyword.Constant for w in ("true", "false")},
                 **{w: Name.Builtin for w in ("contact", "angle", "elevation", "azimuth")},

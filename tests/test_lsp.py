@@ -514,12 +514,12 @@ async def test_completion_offers_the_components_without_a_tree(client: LanguageC
     found = await labels(client, uri, at(text, "    \n", 4))
     # in op-code order (claws before angular springs); at the start of a line, as
     # deep as the assignments, not the infix operators that would continue the
-    # tree before
-    assert found == ["fl_foot", "fr"]
+    # tree before; and a let may start there too
+    assert found == ["fl_foot", "fr", "let"]
     deeper = text.replace("    \n", "        \n")  # where the printer puts "and ..."
     uri = await open_doc(client, deeper)
     found = await labels(client, uri, at(deeper, "        \n", 8))
-    assert found == ["fl_foot", "fr", "and", "or", "xor"]
+    assert found == ["fl_foot", "fr", "and", "let", "or", "xor"]
 
 
 @aio

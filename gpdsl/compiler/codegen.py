@@ -42,7 +42,7 @@ from gpdsl.compiler.analysis import Info, analyse, guarded, template, usable, wr
 from gpdsl.compiler.interpret import SensorKey, sensor_key
 from gpdsl.syntax import ast as A
 
-__all__ = ["compile", "compile_trees", "generate", "used_lets", "CompiledController", "clear_cache",
+__all__ = ["compile", "compile_trees", "generate", "CompiledController", "clear_cache",
            "MAX_BLOCK_DEPTH", "MAX_TABLE", "CACHE_SIZE"]
 
 #: Deepest nesting of generated ``if`` blocks before branches become helper
@@ -196,18 +196,6 @@ def _sensor_order(trees: Sequence[A.Expr]) -> dict[SensorKey, int]:
     return found
 
 
-def used_lets(lets: Sequence[A.Let], trees: Sequence[A.Expr]) -> tuple[A.Let, ...]:
-    """The lets that ``trees`` need, directly or through other lets, in order."""
-    need = {r.name for tree in trees for r in A.refs(tree)}
-    keep = []
-    for lt in reversed(lets):
-        if lt.name in need:
-            keep.append(lt)
-            need.discard(lt.name)  # an earlier let of the same name is shadowed
-            need.update(r.name for r in A.refs(lt.expr))
-    return tuple(reversed(keep))
-
-
 def generate(trees: Sequence[A.Expr], *, raw: bool = False, lets: Sequence[A.Let] = ()
              ) -> tuple[tuple[SensorKey, ...], str]:
     """Python source for ``trees``: ``(sensors, text)``.
@@ -220,7 +208,7 @@ def generate(trees: Sequence[A.Expr], *, raw: bool = False, lets: Sequence[A.Let
     the locals ``l0``, ``l1``, ...; every reference reads its local (unused
     lets are not computed at all, and a constant let is folded into its uses).
     """
-    lets = used_lets(lets, trees)
+    lets = A.needed_lets(list(lets), trees)
     bodies = [lt.expr for lt in lets]
     order = _sensor_order([*bodies, *trees])
     sensors = tuple(order)

@@ -89,7 +89,8 @@ def normalise(genotype: Genotype, creature: A.Creature) -> Genotype:
         return A.Sequence(KEY_NAME, creature.name, A.OpTable.of(creature), genotype.codes,
                           genotype.every)
     assigns = tuple(A.Assign(p.name, genotype.tree(p.name)) for p in creature.active)
-    return A.Controller(KEY_NAME, creature.name, assigns, genotype.every)
+    lets = tuple(A.Let(lt.name, lt.expr) for lt in genotype.lets)  # without comments
+    return A.Controller(KEY_NAME, creature.name, assigns, genotype.every, lets)
 
 
 def canonical(genotype: Genotype) -> str:
@@ -97,10 +98,11 @@ def canonical(genotype: Genotype) -> str:
 
 
 def genotype_size(genotype: Genotype) -> int:
-    """Nodes over all trees of a controller, or op-codes of a sequence."""
+    """Nodes over all trees and let bodies of a controller, or op-codes of a
+    sequence."""
     if isinstance(genotype, A.Sequence):
         return len(genotype.codes)
-    return sum(A.size(a.expr) for a in genotype.assigns)
+    return sum(A.size(st.expr) for st in (*genotype.lets, *genotype.assigns))
 
 
 def _make(name: str, genotype: Genotype, op: str, parents: tuple[str, ...],
@@ -152,7 +154,7 @@ def with_every(g: Genotype, every: float | None) -> Genotype:
     """``g`` with the control period ``every``."""
     if isinstance(g, A.Sequence):
         return A.Sequence(g.name, g.creature, g.table, g.codes, every)
-    return A.Controller(g.name, g.creature, g.assigns, every)
+    return A.Controller(g.name, g.creature, g.assigns, every, g.lets)
 
 
 def _step_period(g: Genotype, rng: np.random.Generator) -> float | None:

@@ -473,16 +473,15 @@ class _Run:
 
     def best_text(self, ind: Individual, g: int) -> str:
         """``best.gp`` for ``ind`` of generation ``g``."""
-        from gpdsl.compiler.simplify import simplify
+        from gpdsl.compiler.simplify import simplify_controller
         from gpdsl.world.simulate import evaluate
 
         c = self.creature
         g0 = ind.genotype
         if isinstance(g0, A.Controller):
-            simple: Genotype = A.Controller(
-                "best", c.name, tuple(A.Assign(a.target, simplify(a.expr)) for a in g0.assigns),
-                g0.every)
-            plain: Genotype = A.Controller("best", c.name, g0.assigns, g0.every)
+            s0 = simplify_controller(g0)
+            simple: Genotype = A.Controller("best", c.name, s0.assigns, g0.every, s0.lets)
+            plain: Genotype = A.Controller("best", c.name, g0.assigns, g0.every, g0.lets)
         else:
             simple = plain = A.Sequence("best", c.name, g0.table, g0.codes, g0.every)
         note = ("simplified with gpdsl.simplify" if isinstance(g0, A.Controller)
@@ -501,7 +500,7 @@ class _Run:
             lead.append(R.invalid_comment(ind.invalid))
         if isinstance(simple, A.Controller):
             decl: Genotype = A.Controller(simple.name, simple.creature, simple.assigns,
-                                          simple.every, leading=tuple(lead))
+                                          simple.every, simple.lets, leading=tuple(lead))
         else:
             decl = A.Sequence(simple.name, simple.creature, simple.table, simple.codes,
                               simple.every, leading=tuple(lead))

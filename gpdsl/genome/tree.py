@@ -28,7 +28,7 @@ from gpdsl.syntax.ast import Path, Type
 
 __all__ = [
     "cross_trees", "cross_controllers", "crossover_points", "mutate_tree",
-    "mutate_controller", "Cuts", "CHAPTER_CUTS",
+    "mutate_controller", "Cuts", "CHAPTER_CUTS", "lets_scope", "refs_fit",
 ]
 
 
@@ -243,12 +243,31 @@ def cross_controllers(mom: A.Controller, dad: A.Controller, rng: np.random.Gener
             bro_trees[a.target], sis_trees[a.target] = cross_trees(
                 a.expr, dad_trees[a.target], rng, limits, cuts)
     bro = A.Controller(mom.name, mom.creature,
-                       tuple(A.Assign(a.target, bro_trees[a.target]) for a in mom.assigns),
-                       mom.every)
+                       _in_scope(mom, bro_trees), mom.every, mom.lets)
     sis = A.Controller(dad.name, dad.creature,
-                       tuple(A.Assign(a.target, sis_trees[a.target]) for a in dad.assigns),
-                       dad.every)
+                       _in_scope(dad, sis_trees), dad.every, dad.lets)
     return bro, sis
+
+
+def lets_scope(ctl: A.Controller) -> dict[str, Type]:
+    """What a tree of ``ctl`` may refer to: each let's name and type."""
+    return {lt.name: lt.expr.type for lt in ctl.lets}
+
+
+def refs_fit(tree: A.Expr, scope: dict[str, Type]) -> bool:
+    """Whether every reference of ``tree`` names a let of ``scope`` of its type."""
+    return all(scope.get(r.name) is r.type for r in A.refs(tree))
+
+
+def _in_scope(parent: A.Controller, trees: dict[str, A.Expr]) -> tuple[A.Assign, ...]:
+    """A child's trees; one whose grafted subtree refers to a let the child (which
+    keeps ``parent``'s lets) lacks is replaced by ``parent``'s tree, as a child
+    over the limits is: crossover never leaves a reference dangling."""
+    scope = lets_scope(parent)
+    return tuple(A.Assign(a.target, trees[a.target]
+                          if trees[a.target] is a.expr or refs_fit(trees[a.target], scope)
+                          else a.expr)
+                 for a in parent.assigns)
 
 
 # --- mutation -------------------------------------------------------------------
@@ -287,6 +306,8 @@ def _mutate_node(node: A.Expr, rng: np.random.Generator,
         return A.Sensor(node.kind, tuple(args))
     if isinstance(node, A.If):
         return A.If(node.cond, node.orelse, node.then)
+    if isinstance(node, A.Ref):
+        return node  # which lets exist is the controller's business, not the tree's
     if isinstance(node, A.Unary):
         family = A.UNARY_NUM_OPS if node.op in A.UNARY_NUM_OPS else A.UNARY_BOOL_OPS
         op = _other(family, node.op, rng)
@@ -369,13 +390,17 @@ def mutate_tree(tree: A.Expr, creature: A.Creature, rng: np.random.Generator,
 
 def mutate_controller(ctl: A.Controller, creature: A.Creature, rng: np.random.Generator,
                       p_mut: float, limits: Limits = DEFAULT_LIMITS) -> A.Controller:
-    """:func:`mutate_tree` on every tree of ``ctl`` (in its order), same ``p_mut``.
-    Returns a new controller with ``ctl``'s name, creature and ``every``."""
+    """:func:`mutate_tree` on every let body of ``ctl`` and then every tree (in
+    their order), same ``p_mut``. Returns a new controller with ``ctl``'s name,
+    creature, ``every`` and lets' names (a reference is never changed: where it
+    points is the business of :mod:`gpdsl.genome.shared`)."""
     _check_p(p_mut)
     if ctl.creature != creature.name:
         raise ValueError(f"controller '{ctl.name}' is for creature '{ctl.creature}', "
                          f"not '{creature.name}'")
     parts = _parts(creature)
+    lets = tuple(A.Let(lt.name, _mutate(lt.expr, rng, p_mut, parts, limits))
+                 for lt in ctl.lets)
     assigns = tuple(A.Assign(a.target, _mutate(a.expr, rng, p_mut, parts, limits))
                     for a in ctl.assigns)
-    return A.Controller(ctl.name, ctl.creature, assigns, ctl.every)
+    return A.Controller(ctl.name, ctl.creature, assigns, ctl.every, lets)

@@ -9,6 +9,7 @@ file:
 words                             token type           from
 ================================  ===================  ====================================
 ``creature`` ``controller`` ...   Keyword.Declaration  the three declarations
+``let``                           Keyword.Declaration  a controller's shared subexpression
 ``bone`` ``joint`` ``spring`` ... Keyword              the part classes' ``kind``
 ``and`` ``or`` ``xor`` ``not``    Operator.Word        ``ast.LOGIC_OPS``, ``UNARY_BOOL_OPS``
 ``true`` ``false``                Keyword.Constant     the grammar's two constants
@@ -19,7 +20,8 @@ every other reserved word         Keyword              ``prescan.KEYWORDS``
 
 The name a declaration introduces is ``Name.Class`` (after ``creature``,
 ``controller``, ``sequence``) or ``Name.Variable`` (after a part kind: the
-bone, joint, spring... being declared); the word after a ``.`` (a bone's
+bone, joint, spring... being declared, or after ``let``: the let being
+defined); the word after a ``.`` (a bone's
 ``start``/``mid``/``end``, a command's state) is ``Name.Attribute``; every other
 name is ``Name``. Newlines carry no meaning in gpdsl, so whitespace and comments
 may stand between a keyword and the name it declares. Numbers are
@@ -43,7 +45,7 @@ from gpdsl.syntax.ast import ARITH_OPS, COMPARE_OPS, LOGIC_OPS, SENSORS, UNARY_B
 from gpdsl.syntax.decls import AngularSpring, Bone, Claw, Joint, Motor, Spring
 from gpdsl.syntax.prescan import KEYWORDS, MATH_FUNCTIONS
 
-__all__ = ["GpdslLexer", "DECLARATIONS", "PARTS", "WORD_OPERATORS", "CONSTANTS",
+__all__ = ["GpdslLexer", "DECLARATIONS", "LETS", "PARTS", "WORD_OPERATORS", "CONSTANTS",
            "BUILTINS", "FUNCTIONS", "OTHER_KEYWORDS", "OPERATORS", "PUNCTUATION", "NAME",
            "FLOAT", "INTEGER", "WHITESPACE", "COMMENT"]
 
@@ -57,13 +59,15 @@ COMMENT = r"#[^\n]*"
 _END = r"(?![A-Za-z0-9_])"
 
 DECLARATIONS: tuple[str, ...] = ("creature", "controller", "sequence")
+#: The statement that names a subexpression (the name after it is declared).
+LETS: tuple[str, ...] = ("let",)
 PARTS: tuple[str, ...] = tuple(
     c.kind for c in (Bone, Joint, Spring, Claw, AngularSpring, Motor))
 WORD_OPERATORS: tuple[str, ...] = (*LOGIC_OPS, *UNARY_BOOL_OPS)
 CONSTANTS: tuple[str, ...] = ("true", "false")
 BUILTINS: tuple[str, ...] = tuple(SENSORS)
 FUNCTIONS: tuple[str, ...] = tuple(MATH_FUNCTIONS)
-_CLASSIFIED = frozenset((*DECLARATIONS, *PARTS, *WORD_OPERATORS, *CONSTANTS, *BUILTINS,
+_CLASSIFIED = frozenset((*DECLARATIONS, *LETS, *PARTS, *WORD_OPERATORS, *CONSTANTS, *BUILTINS,
                          *FUNCTIONS))
 #: The rest: ``for``, ``every``, ``if``/``then``/``else``, ``nop``, the options and
 #: the world settings.
@@ -105,6 +109,7 @@ class GpdslLexer(RegexLexer):
             (COMMENT, Comment.Single),
             (_keywords(DECLARATIONS), Keyword.Declaration, "declared-type"),
             (_keywords(PARTS), Keyword, "declared-part"),
+            (_keywords(LETS), Keyword.Declaration, "declared-part"),
             (_keywords(WORD_OPERATORS), Operator.Word),
             (_keywords(CONSTANTS), Keyword.Constant),
             (_keywords(BUILTINS), Name.Builtin),

@@ -11,7 +11,7 @@ the same class from both. Each scope matches a Pygments token type:
 TextMate scope                           Pygments token type
 =======================================  =========================
 ``comment.line.number-sign.gpdsl``       Comment.Single
-``keyword.declaration.gpdsl``            Keyword.Declaration
+``keyword.declaration.gpdsl``            Keyword.Declaration (and ``let``)
 ``keyword.other.part.gpdsl``             Keyword (part kinds)
 ``keyword.control.gpdsl``                Keyword (if, then, for...)
 ``keyword.other.gpdsl``                  Keyword (options, settings, nop)
@@ -20,7 +20,7 @@ TextMate scope                           Pygments token type
 ``support.function.builtin.gpdsl``       Name.Builtin (sensors)
 ``support.function.math.gpdsl``          Name.Function
 ``entity.name.type.gpdsl``               Name.Class (declared creature, controller, sequence)
-``entity.name.variable.gpdsl``           Name.Variable (declared part)
+``entity.name.variable.gpdsl``           Name.Variable (declared part or let)
 ``variable.other.property.gpdsl``        Name.Attribute (after ``.``)
 ``variable.other.gpdsl``                 Name
 ``constant.numeric.float.gpdsl``         Number.Float
@@ -98,6 +98,8 @@ def grammar() -> dict[str, Any]:
                                    "entity.name.type.gpdsl"),
         "part": _introduces(_word(L.PARTS), "keyword.other.part.gpdsl",
                             "entity.name.variable.gpdsl"),
+        "let": _introduces(_word(L.LETS), "keyword.declaration.gpdsl",
+                           "entity.name.variable.gpdsl"),
         "attribute": _introduces(r"\.", "punctuation.accessor.gpdsl",
                                  "variable.other.property.gpdsl"),
         "keywords": {"patterns": [
@@ -120,7 +122,7 @@ def grammar() -> dict[str, Any]:
         # the engine hands each line over with its "\n"
         "invalid": _match(r"[^ \t\r\n]", "invalid.illegal.gpdsl"),
     }
-    order = ["comment", "declaration", "part", "keywords", "name", "number", "attribute",
+    order = ["comment", "declaration", "part", "let", "keywords", "name", "number", "attribute",
              "operator", "punctuation", "invalid"]
     return {
         "$schema": "https://raw.githubusercontent.com/martinring/tmlanguage/master/"

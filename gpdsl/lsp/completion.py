@@ -18,7 +18,9 @@ keeps those). Then:
 * everywhere else, lark's own LALR parser says what may come next: the
   declaration's text up to the word is fed to an interactive parser, and every
   reserved word among the terminals it accepts is offered. Where an expression
-  may start, so may the sensors and math functions; where an assignment may
+  may start, so may the sensors, the math functions and the lets defined above
+  the cursor (not the one being defined: a let cannot use itself); where an
+  assignment may
   start, the active components that have no tree yet in this controller; and
   where a new assignment starts (a line no deeper than the assignment before),
   not the infix words ``and``/``or``/``xor``, which the printer puts at the
@@ -66,7 +68,7 @@ _STARTS_PART = PART_KEYWORDS | {"GRAVITY", "FLOOR", "DURATION", "RBRACE"}
 class Item:
     label: str
     #: part kind (bone, joint, ...), "command", "keyword", "sensor", "function",
-    #: "target", "creature" or "point"
+    #: "target", "creature", "point" or "let"
     kind: str
     detail: str
     insert: str
@@ -243,11 +245,33 @@ class _Context:
             if self.new_statement(brace):
                 accepts -= _INFIX
         if "IF" in accepts:
+            out += self.lets(brace)
             out += [self.item(s, "sensor", signature(s) or s, s, SENSOR_DOCS[s])
                     for s in _SENSORS]
             out += [self.item(f, "function", signature(f) or f, f, FUNCTION_DOCS[f])
                     for f in MATH_FUNCTIONS]
         return out + self.keywords(accepts)
+
+    def lets(self, brace: int) -> list[Item]:
+        """The lets defined above the cursor in this controller's text (``let NAME
+        =``), except the one whose body the cursor is in; with their type and
+        source when the controller's last analysis has them."""
+        toks = self.toks
+        found = [i + 1 for i in range(brace + 1, self.cut - 2)
+                 if toks[i].type == "LET" and toks[i + 1].type == "NAME"
+                 and toks[i + 2].type == "EQUAL" and i + 1 != self.word]
+        if found and not any(
+                toks[i].type == "LET" or (toks[i].type == "NAME" and toks[i + 1].type == "EQUAL")
+                for i in range(found[-1] + 2, self.cut)):
+            found.pop()  # the cursor is in this let's own body
+        known: dict[str, A.Let] = {}
+        ctl = self.analysis.module.find(toks[self.head + 1].value) \
+            if self.analysis.module is not None and self.head + 1 < len(toks) else None
+        if isinstance(ctl, A.Controller):
+            known = {lt.name: lt for lt in ctl.lets}
+        names = dict.fromkeys(toks[i].value for i in found)
+        return [self.item(n, "let", f"{known[n].expr.type.value} let" if n in known else "let",
+                          n, canonical(known[n]) if n in known else "") for n in names]
 
     def new_statement(self, brace: int) -> bool:
         """True when the cursor starts a line, after a complete assignment, no
@@ -260,7 +284,8 @@ class _Context:
         toks = self.toks
         for i in range(self.cut - 2, brace, -1):
             if toks[i].type == "NAME" and toks[i + 1].type == "EQUAL":
-                return self.replace.col <= toks[i].col
+                first = toks[i - 1] if toks[i - 1].type == "LET" else toks[i]
+                return self.replace.col <= first.col
         return False
 
     def sensor_argument(self) -> str | None:

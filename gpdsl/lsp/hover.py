@@ -26,7 +26,7 @@ from gpdsl.lsp.index import KIND_NAMES, CommandAt, Occurrence, PointAt
 from gpdsl.lsp.tokens import Span, keyword_terminals, span_of
 from gpdsl.lsp.words import FUNCTION_DOCS, SENSOR_DOCS, WORDS, signature
 
-__all__ = ["HoverInfo", "hover", "describe_part", "canonical"]
+__all__ = ["HoverInfo", "hover", "describe_part", "describe_let", "canonical"]
 
 #: Longest expression (in lines of canonical text) a hover shows whole.
 _SHOWN_LINES = 12
@@ -117,6 +117,11 @@ def _point(analysis: Analysis, at: PointAt) -> str:
 
 def _name(analysis: Analysis, occ: Occurrence) -> str:
     node = analysis.index.nodes.get(occ.key)
+    if occ.key[0] == "let":
+        _, ctl, name = occ.key
+        if not isinstance(node, A.Let):
+            return f"unknown name `{name}`: controller `{ctl}` has no such let"
+        return describe_let(node, ctl)
     if occ.key[0] == "part":
         _, cname, name = occ.key
         if node is None:
@@ -130,6 +135,18 @@ def _name(analysis: Analysis, occ: Occurrence) -> str:
     if node is None:
         return f"unknown creature `{name}`: no declaration of that name in this file"
     return _describe_decl(node, analysis)  # type: ignore[arg-type]
+
+
+def describe_let(lt: A.Let, controller: str) -> str:
+    """``let `back` : `Bool` `` and its canonical source (a long body shortened)."""
+    text = f"let `{lt.name}` : `{lt.expr.type.value}` of controller `{controller}`"
+    if A.size(lt.expr) > _SHOWN_NODES:
+        return f"{text} ({A.size(lt.expr):,} nodes)"
+    lines = canonical(lt).rstrip("\n").split("\n")
+    if len(lines) > _SHOWN_LINES:
+        lines = [*lines[:_SHOWN_LINES], "..."]
+    shown = "\n".join(lines)
+    return f"{text}, computed once per control tick\n\n```gp\n{shown}\n```"
 
 
 def describe_part(part: A.Part, creature: str) -> str:
@@ -146,7 +163,7 @@ def canonical(node: object) -> str:
     """The printer's text of a part, or a declaration's header (its body left out)."""
     if isinstance(node, (A.Creature, A.Controller, A.Sequence)):
         empty = {"body": ()} if isinstance(node, A.Creature) else \
-            {"assigns": ()} if isinstance(node, A.Controller) else {"codes": ()}
+            {"assigns": (), "lets": ()} if isinstance(node, A.Controller) else {"codes": ()}
         bare = dataclasses.replace(node, leading=(), trailing=None, header=None, closing=(),
                                    **empty)
         return format(bare).rstrip("\n").removesuffix("}").rstrip()
@@ -163,6 +180,8 @@ def _describe_decl(d: A.Decl, analysis: Analysis) -> str:
     elif isinstance(d, A.Controller):
         head = f"controller `{d.name}` for creature `{d.creature}`: " \
                f"{len(d.assigns)} tree{'s' if len(d.assigns) != 1 else ''}"
+        if d.lets:
+            head += f", {len(d.lets)} let{'s' if len(d.lets) != 1 else ''}"
     else:
         head = f"sequence `{d.name}` for creature `{d.creature}`: " \
                f"{len(d.codes)} command{'s' if len(d.codes) != 1 else ''}"
@@ -202,7 +221,9 @@ def _expression(node: A.Expr, at) -> str:
             lines = [*lines[:_SHOWN_LINES], "..."]
         shown = "\n".join(lines)
     text = f"expression : `{typ}`\n\n```gp\n{shown}\n```"
-    if node is at.assign.expr:
+    if node is at.assign.expr and isinstance(at.assign, A.Let):
+        text += f"\n\nthe body of let `{at.assign.name}` in controller `{at.controller.name}`"
+    elif node is at.assign.expr:
         text += f"\n\nthe tree of `{at.assign.target}` in controller `{at.controller.name}`"
     return text
 

@@ -12,9 +12,11 @@ tokens between its braces. Each is checked against the AST's own name, so a
 token that is not what the AST says is skipped, never misread.
 
 **Scope.** Keys are ``("decl", NAME)`` for creatures, controllers and
-sequences (one namespace, as the checker has it) and ``("part", CREATURE,
+sequences (one namespace, as the checker has it), ``("part", CREATURE,
 NAME)`` for a creature's parts: a part name in a controller or sequence refers
-to the part of the creature it is ``for``.
+to the part of the creature it is ``for``, and ``("let", CONTROLLER, NAME)``
+for a controller's lets, defined by ``let NAME`` and used by the references
+(:class:`~gpdsl.syntax.ast.Ref`) of its trees and later lets.
 """
 
 from __future__ import annotations
@@ -34,14 +36,15 @@ Key = tuple[str, ...]
 #: How a part kind is said in prose.
 KIND_NAMES = {"bone": "bone", "joint": "joint", "spring": "spring", "claw": "claw",
               "angular": "angular spring", "motor": "motor", "creature": "creature",
-              "controller": "controller", "sequence": "sequence", "part": "part"}
+              "controller": "controller", "sequence": "sequence", "part": "part",
+              "let": "let"}
 
 
 class Occurrence(NamedTuple):
     span: Span
     key: Key
     #: what the name names: creature, controller, sequence, bone, joint, spring,
-    #: claw, angular, motor, or "part" when its creature has no such part
+    #: claw, angular, motor, let, or "part" when its creature has no such part
     kind: str
     definition: bool
 
@@ -57,9 +60,11 @@ class CommandAt(NamedTuple):
 
 
 class AssignAt(NamedTuple):
+    """An assignment or a let of a controller: hover finds expressions in it."""
+
     span: Span
     controller: A.Controller
-    assign: A.Assign
+    assign: A.Assign | A.Let
 
 
 class PointAt(NamedTuple):
@@ -73,7 +78,7 @@ class PointAt(NamedTuple):
 @dataclass(slots=True)
 class Symbol:
     name: str
-    kind: str  # creature, bone, ..., setting, controller, assign, sequence
+    kind: str  # creature, bone, ..., setting, controller, let, assign, sequence
     detail: str
     span: Span
     name_span: Span
@@ -244,6 +249,17 @@ class _Builder:
 
     def controller(self, ctl: A.Controller, sym: Symbol) -> None:
         cname = ctl.creature
+        for lt in ctl.lets:
+            span = span_of(lt.pos)
+            if span is None:
+                continue
+            self.index._assigns.append(AssignAt(span, ctl, lt))
+            name = self.tok(lt.pos, 1, value=lt.name)
+            if name is not None:
+                self.index._add(name.span, ("let", ctl.name, lt.name), "let", True, lt)
+                sym.children.append(Symbol(lt.name, "let", f"{lt.expr.type.value} let",
+                                           span, name.span))
+            self.sensors(lt.expr, cname, ctl.name)
         for a in ctl.assigns:
             span = span_of(a.pos)
             if span is None:
@@ -255,13 +271,19 @@ class _Builder:
                                 self.kind_in(cname, a.target), False)
                 sym.children.append(Symbol(a.target, "assign", f"{a.expr.type.value} tree",
                                            span, target.span))
-            self.sensors(a.expr, cname)
+            self.sensors(a.expr, cname, ctl.name)
+        sym.children.sort(key=lambda c: (c.span.line, c.span.col))  # lets and trees mix
 
-    def sensors(self, tree: A.Expr, cname: str) -> None:
+    def sensors(self, tree: A.Expr, cname: str, ctl: str) -> None:
+        """The part names of the sensors of ``tree``, and its references to lets."""
         stack = [tree]
         while stack:
             node = stack.pop()
-            if isinstance(node, A.Sensor):
+            if isinstance(node, A.Ref):
+                t = self.tok(node.pos, 0, value=node.name)
+                if t is not None:
+                    self.index._add(t.span, ("let", ctl, node.name), "let", False)
+            elif isinstance(node, A.Sensor):
                 for k, arg in enumerate(node.args):
                     t = self.tok(node.pos, 2 + 2 * k, value=arg)
                     if t is not None:

@@ -58,6 +58,7 @@ _SYMBOL_KINDS = {
     "claw": T.SymbolKind.Event, "angular": T.SymbolKind.Event,
     "motor": T.SymbolKind.Event, "setting": T.SymbolKind.Constant,
     "controller": T.SymbolKind.Function, "assign": T.SymbolKind.Variable,
+    "let": T.SymbolKind.Constant,
     "sequence": T.SymbolKind.Array,
 }
 _ITEM_KINDS = {
@@ -67,7 +68,7 @@ _ITEM_KINDS = {
     "command": T.CompletionItemKind.EnumMember, "keyword": T.CompletionItemKind.Keyword,
     "sensor": T.CompletionItemKind.Function, "function": T.CompletionItemKind.Function,
     "target": T.CompletionItemKind.Variable, "creature": T.CompletionItemKind.Class,
-    "point": T.CompletionItemKind.EnumMember,
+    "point": T.CompletionItemKind.EnumMember, "let": T.CompletionItemKind.Variable,
 }
 
 
@@ -306,6 +307,25 @@ def make_server() -> GpdslServer:
                                       include_declaration=params.context.include_declaration)
         return [T.Location(uri=params.text_document.uri, range=ls.range(a.lines, s))
                 for s in spans]
+
+    @server.feature(T.TEXT_DOCUMENT_RENAME)
+    @_guarded(None)
+    def on_rename(ls: GpdslServer, params: T.RenameParams) -> T.WorkspaceEdit | None:
+        uri = params.text_document.uri
+        a = ls.analysis(uri)
+        if a is None:
+            return None
+        try:
+            spans = navigation.rename(a, *ls.from_client(a.lines, params.position),
+                                      params.new_name)
+        except navigation.RenameError as err:
+            ls.window_show_message(T.ShowMessageParams(type=T.MessageType.Warning,
+                                                       message=str(err)))
+            return None
+        if spans is None:
+            return None
+        return T.WorkspaceEdit(changes={uri: [
+            T.TextEdit(range=ls.range(a.lines, s), new_text=params.new_name) for s in spans]})
 
     @server.feature(T.TEXT_DOCUMENT_COMPLETION,
                     T.CompletionOptions(trigger_characters=["(", ",", "."]))

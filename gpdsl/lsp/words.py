@@ -63,6 +63,8 @@ WORDS: dict[str, str] = {
     "true": "the Bool constant true (a claw's tree: grip)",
     "false": "the Bool constant false (a claw's tree: release)",
     "nop": "the \"nothing\" op-code: a tick in which no component changes",
+    "let": "`let NAME = EXPRESSION`: a shared subexpression of a controller, computed "
+           "once per control tick; the statements below it use it by its NAME",
 }
 
 SENSOR_DOCS: dict[str, str] = {

@@ -116,13 +116,29 @@ def _what(decl: A.Controller | A.Sequence) -> str:
 
 
 def simplified(decl: A.Controller | A.Sequence) -> A.Controller | A.Sequence:
-    """A tree controller with every tree simplified (as ``best.gp`` stores it and
-    ``gpdsl diff`` compares it by default); a sequence as it is."""
+    """A tree controller with every tree and let simplified (as ``best.gp`` stores
+    it and ``gpdsl diff`` compares it by default); a sequence as it is."""
     if isinstance(decl, A.Sequence):
         return decl
-    from gpdsl.compiler.simplify import simplify
+    from gpdsl.compiler.simplify import simplify_controller
 
-    return replace(decl, assigns=tuple(replace(a, expr=simplify(a.expr)) for a in decl.assigns))
+    return simplify_controller(decl)
+
+
+def _trees(ctl: A.Controller, keep: set[tuple[str, A.Type]]
+           ) -> tuple[dict[str, A.Expr], dict[str, A.Expr]]:
+    """``(lets, trees)`` of ``ctl`` by name, with every let not in ``keep`` (the
+    lets both sides have, by name and type) inlined where it is used: those are
+    compared as lets, the rest as part of the trees that use them."""
+    env: dict[str, A.Expr] = {}
+    lets: dict[str, A.Expr] = {}
+    for lt in ctl.lets:
+        body = A.substitute(lt.expr, env)
+        if (lt.name, lt.expr.type) in keep:
+            lets[lt.name] = body
+        else:
+            env[lt.name] = body
+    return lets, {a.target: A.substitute(a.expr, env) for a in ctl.assigns}
 
 
 def diff_controllers(old: A.Controller | A.Sequence, new: A.Controller | A.Sequence, *,
@@ -158,6 +174,7 @@ def diff_controllers(old: A.Controller | A.Sequence, new: A.Controller | A.Seque
     assert isinstance(new, A.Controller)
     old_trees = {a.target: a.expr for a in old.assigns}
     new_trees = {a.target: a.expr for a in new.assigns}
+    written_identical = old_trees == new_trees and old.lets == new.lets
     if set(old_trees) != set(new_trees):
         only = [f"only {lab}: {', '.join(sorted(set(x) - set(y)))}"
                 for lab, x, y in ((la, old_trees, new_trees), (lb, new_trees, old_trees))
@@ -166,9 +183,16 @@ def diff_controllers(old: A.Controller | A.Sequence, new: A.Controller | A.Seque
                         f"({'; '.join(only)})", where)
     if simplify:
         out.simplified = True
-        out.written_identical = old_trees == new_trees
-        old_trees = {a.target: a.expr for a in simplified(old).assigns}
-        new_trees = {a.target: a.expr for a in simplified(new).assigns}
+        out.written_identical = written_identical
+        old, new = simplified(old), simplified(new)  # type: ignore[assignment]
+        assert isinstance(old, A.Controller) and isinstance(new, A.Controller)
+    shared = {(lt.name, lt.expr.type) for lt in old.lets} & {
+        (lt.name, lt.expr.type) for lt in new.lets}
+    (old_lets, old_trees), (new_lets, new_trees) = _trees(old, shared), _trees(new, shared)
+    for name in old_lets:  # lets first, in the old order, as the printer puts them
+        t1, t2 = old_lets[name], new_lets[name]
+        actions, mapping = diff_and_match(t1, t2)
+        out.components.append(ComponentDiff(f"let {name}", actions, t1, t2, mapping))
     for a in old.assigns:
         t1, t2 = old_trees[a.target], new_trees[a.target]
         actions, mapping = diff_and_match(t1, t2)

@@ -88,6 +88,8 @@ def _value(node: A.Expr) -> tuple[object, ...]:
         return (node.value,)
     if isinstance(node, A.Sensor):
         return (node.kind, node.args)
+    if isinstance(node, A.Ref):
+        return (node.name,)
     return ()
 
 

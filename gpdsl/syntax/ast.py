@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import enum
 import math
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
@@ -39,7 +39,7 @@ __all__ = [
     "Part", "ActivePart", "Creature", "Assign", "Let", "Controller", "Sequence", "OpTable",
     "Command", "Module", "Decl", "SETTINGS", "STATES",
     "walk", "fold", "get", "replace", "size", "depth", "dump", "Path", "refs",
-    "substitute",
+    "substitute", "needed_lets",
 ]
 
 Path = tuple[int, ...]
@@ -452,6 +452,19 @@ def substitute(tree: Expr, env: dict[str, Expr]) -> Expr:
         return node
 
     return fold(tree, step)
+
+
+def needed_lets(lets: tuple[Let, ...] | list[Let], trees: Iterable[Expr]
+                ) -> tuple[Let, ...]:
+    """The lets that ``trees`` need, directly or through other lets, in order."""
+    need = {r.name for tree in trees for r in refs(tree)}
+    keep = []
+    for lt in reversed(lets):
+        if lt.name in need:
+            keep.append(lt)
+            need.discard(lt.name)  # an earlier let of the same name is shadowed
+            need.update(r.name for r in refs(lt.expr))
+    return tuple(reversed(keep))
 
 
 def _dump_leaf(node: Expr) -> str:
