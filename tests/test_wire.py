@@ -23,6 +23,8 @@ def _same(a: A.Controller | A.Sequence, b: A.Controller | A.Sequence) -> None:
         assert isinstance(b, A.Controller)
         assert [(x.target, A.dump(x.expr)) for x in a.assigns] == \
             [(y.target, A.dump(y.expr)) for y in b.assigns]
+        assert [(x.name, A.dump(x.expr)) for x in a.lets] == \
+            [(y.name, A.dump(y.expr)) for y in b.lets]
     else:
         assert isinstance(b, A.Sequence)
         assert a.table == b.table and a.codes == b.codes
@@ -92,6 +94,9 @@ def _with(**changes: Any) -> str:
     _with(trees=[["m", [["Unary", "eval"], ["Num", 1.0]]]]),
     _with(trees=[["m", [["Sensor", "angle"]]]]), _with(trees=[["m", [["Sensor", "x", "j"]]]]),
     _with(trees=[["m", [["Lambda"]]]]), _with(trees=[["m", []]]),
+    _with(trees=[["m", [["Ref", "x", "Float"]]]]), _with(trees=[["m", [["Ref", 3, "Num"]]]]),
+    _with(trees=[["m", [["Ref", "x"]]]]), _with(lets={"x": 1}),
+    _with(lets=[["x"]]), _with(lets=[[1, [["Num", 1.0]]]]),
     _with(every="0.1"),
     GOOD.replace("1.0", "NaN"), GOOD.replace("1.0", "Infinity"), GOOD.replace("1.0", "1e999"),
     json.dumps({"wire": 1, "kind": "sequence", "name": "s", "creature": "c", "every": None,
