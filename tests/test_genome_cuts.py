@@ -74,8 +74,10 @@ def test_every_variant_crosses_each_component_with_itself(family, seed, variant)
     check_controller(bro, creature)
     check_controller(sis, creature)
     for a in mom.assigns:
-        assert (labels(a.expr) + labels(dad.tree(a.target))
-                == labels(bro.tree(a.target)) + labels(sis.tree(a.target)))
+        if (labels(a.expr) + labels(dad.tree(a.target))
+                != labels(bro.tree(a.target)) + labels(sis.tree(a.target))):
+            # only when a child's graft named a let it lacks: it kept its parent's tree
+            assert bro.tree(a.target) is a.expr or sis.tree(a.target) is dad.tree(a.target)
 
 
 ACROSS = [Cuts(c.root, c.shared, c.internal, across=True) for c in ALL_CUTS]
@@ -102,8 +104,9 @@ def test_across_components_children_are_typed_parents_unchanged_limits_kept(
             assert fits(a.expr, limits) or a.expr is own
             if fits(own, limits):
                 assert fits(a.expr, limits)
-            # Each tree keeps its root's type: the component's type.
-            assert check_expr(a.expr, creature) is check_expr(own, creature)
+            # Each tree keeps its root's type: the component's type (the trees
+            # may read lets, so the controller's check above is what types them).
+            assert a.expr.type is own.type
     again = cross_controllers(mom, dad, np.random.default_rng(seed), limits, variant)
     assert again == (bro, sis)
 
