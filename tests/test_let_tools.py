@@ -317,3 +317,12 @@ controller k for walker {
     items = completion.complete(a, row, len("    let last = "))
     labels = [i.label for i in items if i.kind == "let"]
     assert labels == ["back", "far"]  # not 'last': a let cannot use itself
+
+
+def test_hover_in_a_let_body_and_on_the_word_let() -> None:
+    a = analyse(LSP_TEXT)
+    body = hover.hover(a, *at("< -90.0"))
+    assert body is not None and body.markdown.startswith("expression : `Bool`")
+    assert body.markdown.endswith("the body of let `back` in controller `trot`")
+    word = hover.hover(a, *at("let back"))
+    assert word is not None and word.markdown.startswith("`let`: `let NAME = EXPRESSION`")

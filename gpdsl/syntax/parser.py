@@ -49,8 +49,9 @@ from gpdsl.syntax.prescan import (KEYWORDS, LINE_BREAKS, MATH_FUNCTIONS, MAX_DEP
                                   too_large)
 from gpdsl.syntax.comments import attach_comments
 from gpdsl.syntax.messages import error_pos, syntax_error
+from gpdsl.syntax.scope import BareName, ScopeError, resolve_lets
 
-__all__ = ["parse", "load", "grammar", "resolve_lets", "MAX_DEPTH", "KEYWORDS", "MAX_SOURCE_BYTES",
+__all__ = ["parse", "load", "grammar", "MAX_DEPTH", "KEYWORDS", "MAX_SOURCE_BYTES",
            "LINE_BREAKS"]
 
 _WHERE = ("start", "mid", "end")
@@ -96,23 +97,6 @@ def _pos(meta: Any) -> Pos | None:
 
 def _tpos(tok: Token) -> Pos:
     return Pos(tok.line or 0, tok.column or 0, tok.end_line, tok.end_column)
-
-
-class _Name(A.Expr):
-    """A bare name while its controller is still being parsed: a part's name when
-    it is a sensor's argument, else a reference to a let, resolved (to an
-    :class:`~gpdsl.syntax.ast.Ref` of the let's type) once the controller's
-    statements are all known. Never escapes the parser."""
-
-    __slots__ = ("name", "pos", "_hash")
-
-    def __init__(self, name: str, pos: Pos) -> None:
-        self.name = name
-        self.pos = pos
-        self._hash = None
-
-    def _label(self) -> tuple[Any, ...]:
-        return ("Name", self.name)
 
 
 class _Located(Exception):
@@ -247,7 +231,10 @@ class _ToAst(Transformer_NonRecursive):
     # --- controllers ---
     def controller(self, meta: Any, ch: list) -> A.Controller:
         name, creature, every, *statements = ch
-        lets, assigns = resolve_lets(statements)
+        try:
+            lets, assigns = resolve_lets(statements)
+        except ScopeError as err:
+            _fail(err.message, err.pos, DslTypeError)
         return A.Controller(
             _name(name), _name(creature), assigns, every, lets, pos=_pos(meta)
         )
@@ -326,8 +313,8 @@ class _ToAst(Transformer_NonRecursive):
         c, t, e = (self._expr(x, "if") for x in ch)
         return A.If(c, t, e, _pos(meta))
 
-    def ref(self, meta: Any, ch: list) -> _Name:
-        return _Name(_name(ch[0]), _tpos(ch[0]))
+    def ref(self, meta: Any, ch: list) -> BareName:
+        return BareName(_name(ch[0]), _tpos(ch[0]))
 
     def _expr(self, x: Any, where: str) -> A.Expr:
         return x  # kept as the one place a child becomes an operand
@@ -349,7 +336,7 @@ class _ToAst(Transformer_NonRecursive):
                 _fail(f"{name} takes {want}, {len(args)} argument(s) given", pos, DslTypeError)
             names = []
             for arg, kind in zip(args, kinds):
-                if not isinstance(arg, _Name):
+                if not isinstance(arg, BareName):
                     _fail(f"{name} expects a {kind} name, found an expression",
                           getattr(arg, "pos", pos), DslTypeError)
                 names.append(arg.name)
@@ -364,73 +351,6 @@ class _ToAst(Transformer_NonRecursive):
 def _shallow(expr: A.Expr, meta: Any) -> None:
     if A.depth(expr) > MAX_DEPTH:
         _fail(f"expression nested too deeply (the limit is {MAX_DEPTH} levels)", _pos(meta))
-
-
-def resolve_lets(statements: list[A.Let | A.Assign]
-                 ) -> tuple[tuple[A.Let, ...], tuple[A.Assign, ...]]:
-    """A controller's statements, in source order, split into its lets and its
-    assignments, every bare name turned into a :class:`~gpdsl.syntax.ast.Ref`.
-
-    A statement sees the lets above it (so a let cannot use itself or a later
-    let, and there are no cycles); a let's type is its body's. The first
-    mistake is raised, at the name."""
-    scope: dict[str, A.Let] = {}
-    later = {st.name: st for st in reversed(statements) if isinstance(st, A.Let)}
-    lets: list[A.Let] = []
-    assigns: list[A.Assign] = []
-    for st in statements:
-        if isinstance(st, A.Let):
-            if st.name in scope:
-                first = scope[st.name]
-                line = f" on line {first.pos.line}" if first.pos else ""
-                _fail(f"duplicate let '{st.name}': already defined{line}", st.pos,
-                      DslTypeError)
-            body = _resolve(st.expr, scope, later, st.name)
-            st = A.Let(st.name, body, pos=st.pos)
-            scope[st.name] = st
-            lets.append(st)
-        else:
-            body = _resolve(st.expr, scope, later, None)
-            assigns.append(st if body is st.expr else A.Assign(st.target, body, pos=st.pos))
-    return tuple(lets), tuple(assigns)
-
-
-def _resolve(tree: A.Expr, scope: dict[str, A.Let], later: dict[str, A.Let],
-             defining: str | None) -> A.Expr:
-    """``tree`` with its bare names bound to the lets of ``scope`` (iterative;
-    a tree without names comes back as it is)."""
-    if not any(isinstance(n, _Name) for _, n in A.walk(tree)):
-        return tree
-
-    def step(node: A.Expr, kids: list[A.Expr]) -> A.Expr:
-        if isinstance(node, _Name):
-            found = scope.get(node.name)
-            if found is None:
-                _fail(_unbound(node.name, scope, later, defining), node.pos, DslTypeError)
-            return A.Ref(node.name, found.expr.type, node.pos)
-        if any(k is not c for k, c in zip(kids, node.children)):
-            return node.with_children(tuple(kids))
-        return node
-
-    return A.fold(tree, step)
-
-
-def _unbound(name: str, scope: dict[str, A.Let], later: dict[str, A.Let],
-             defining: str | None) -> str:
-    if name == defining:
-        return (f"let '{name}' uses itself; a let may use only the lets defined above it "
-                "(there are no recursive lets)")
-    if name in later:
-        at = later[name].pos
-        line = f" (on line {at.line})" if at else ""
-        return (f"'{name}' is used before its let{line}; a name must be defined by a "
-                "'let' above its first use")
-    close = difflib.get_close_matches(name, list(scope), n=1)
-    if close:
-        return f"unknown name '{name}'; did you mean '{close[0]}'?"
-    return (f"unknown name '{name}': a bare name must be a let of this controller, "
-            "defined above its use; read a part with contact(bone), angle(joint) or "
-            "elevation(bone)")
 
 
 # --- fast checks before lark ---------------------------------------------------------
