@@ -20,7 +20,8 @@ Choices, all uniform and all from the ``numpy.random.Generator`` passed in:
 * a function node: uniformly among the primitives of the type (12 for Num,
   9 for Bool) that fit the size limit;
 * a terminal: a constant with probability 1/2 (or 1 when the body has no
-  sensor of that type), else one of the type's sensors uniformly;
+  sensor of that type), else one of the type's sensors uniformly (and of the
+  references to lets :func:`random_tree` is given);
 * a number constant: :func:`random_constant`;
 * *grow* closes a branch below the root with probability
   :data:`GROW_TERMINAL` at each level above the depth bound; its root is a
@@ -107,7 +108,7 @@ def sensor_terminals(creature: A.Creature, type: Type) -> tuple[A.Sensor, ...]:
             *(A.Sensor("elevation", (b,)) for b in bones))
 
 
-def _terminal(type: Type, sensors: tuple[A.Sensor, ...], rng: np.random.Generator) -> A.Expr:
+def _terminal(type: Type, sensors: tuple[A.Expr, ...], rng: np.random.Generator) -> A.Expr:
     if sensors and rng.random() < 0.5:
         return sensors[int(rng.integers(len(sensors)))]
     if type is Type.NUM:
@@ -117,7 +118,7 @@ def _terminal(type: Type, sensors: tuple[A.Sensor, ...], rng: np.random.Generato
 
 def _build(creature: A.Creature, type: Type, rng: np.random.Generator, depth: int,
            method: str, limits: Limits,
-           sensors: dict[Type, tuple[A.Sensor, ...]]) -> A.Expr:
+           sensors: dict[Type, tuple[A.Expr, ...]]) -> A.Expr:
     max_depth = min(depth, limits.max_depth)
     # Pre-order pass: fill open slots, remembering each node's constructor;
     # then a reversed pass assembles them bottom-up. Both are loops, no recursion.
@@ -164,7 +165,8 @@ def _check_method(method: str) -> None:
 
 
 def random_tree(creature: A.Creature, type: Type, rng: np.random.Generator, depth: int,
-                method: str = "grow", limits: Limits = DEFAULT_LIMITS) -> A.Expr:
+                method: str = "grow", limits: Limits = DEFAULT_LIMITS,
+                refs: tuple[A.Ref, ...] = ()) -> A.Expr:
     """A random well-typed tree of ``type`` over ``creature``'s sensors.
 
     ``depth`` bounds the tree's depth in nodes (a lone leaf has depth 1), and is
@@ -175,11 +177,16 @@ def random_tree(creature: A.Creature, type: Type, rng: np.random.Generator, dept
     ``limits.max_size`` nodes: once the next function node would break that
     bound, the remaining open slots get terminals (so a *full* tree may be cut
     short by a tight size limit).
+
+    ``refs`` (references to lets the tree will be able to see) are variable
+    terminals too, drawn like the sensors of their type; without them the draws
+    are exactly those of a tree without lets.
     """
     _check_method(method)
     if depth < 1:
         raise ValueError(f"tree depth must be at least 1, found {depth}")
-    sensors = {t: sensor_terminals(creature, t) for t in Type}
+    sensors: dict[Type, tuple[A.Expr, ...]] = {
+        t: (*sensor_terminals(creature, t), *(r for r in refs if r.type is t)) for t in Type}
     return _build(creature, type, rng, depth, method, limits, sensors)
 
 
@@ -205,7 +212,7 @@ def random_controller(creature: A.Creature, rng: np.random.Generator, min_depth:
     if method is None:
         method = METHODS[int(rng.integers(2))]
     _check_method(method)
-    sensors = {t: sensor_terminals(creature, t) for t in Type}
+    sensors: dict[Type, tuple[A.Expr, ...]] = {t: sensor_terminals(creature, t) for t in Type}
     assigns = tuple(
         A.Assign(p.name, _build(creature, root_type(p), rng, depth, method, limits, sensors))
         for p in creature.active

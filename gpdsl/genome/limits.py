@@ -16,6 +16,15 @@ genotypes and every operator applies it the same way:
 So a parent within the limits always gives children within the limits; a
 parent already over them (a large hand-written seed controller, say) may be
 passed on unchanged, but is never made larger.
+
+**Lets.** A controller's shared subexpressions (``let``) are bounded like its
+trees: each let body is a tree of its own under ``max_depth`` and
+``max_size``, and a reference is one node wherever it is used (a leaf: its
+let's body is not counted again in each tree that reads it). That is what a
+let costs: its body is compiled and evaluated once per tick however many trees
+read it, and each statement is printed and compiled on its own. Expanding
+references instead would make the limits punish sharing, the very thing lets
+are for (a let chain can stand for a tree exponentially larger than itself).
 """
 
 from __future__ import annotations
@@ -76,8 +85,8 @@ def tree_fits(tree: A.Expr, limits: Limits) -> bool:
 
 
 def controller_fits(ctl: A.Controller | A.Sequence, limits: Limits) -> bool:
-    """Whether every tree of a controller (or the length of a sequence) is within
-    ``limits``."""
+    """Whether every tree and every let body of a controller (or the length of a
+    sequence) is within ``limits``."""
     if isinstance(ctl, A.Sequence):
         return len(ctl.codes) <= limits.max_length
-    return all(tree_fits(a.expr, limits) for a in ctl.assigns)
+    return all(tree_fits(st.expr, limits) for st in (*ctl.lets, *ctl.assigns))
