@@ -477,6 +477,26 @@ async def test_definition_and_references_across_creature_controller_and_sequence
     assert [r.range.start.line for r in creature] == [4, 28, 41]
 
 
+@aio
+async def test_rename_a_let_and_refuse_a_parts_name(client: LanguageClient) -> None:
+    text = WALKER.replace("    fl = if angle(fl_hip)",
+                          "    let behind = angle(fl_hip) < -90.0\n    fl = if angle(fl_hip)") \
+        .replace("    fl_foot = angle(fl_hip) >= -90.0", "    fl_foot = not behind")
+    uri = await open_doc(client, text)
+    assert list(client.diagnostics[uri]) == []
+    edit = await client.text_document_rename_async(T.RenameParams(
+        text_document=doc_id(uri), position=at(text, "not behind", 5), new_name="rear"))
+    assert edit is not None and edit.changes is not None
+    edits = edit.changes[uri]
+    assert [e.new_text for e in edits] == ["rear", "rear"]
+    assert sorted(e.range.start.line for e in edits) == [
+        text.count("\n", 0, text.index("let behind")),
+        text.count("\n", 0, text.index("not behind"))]
+    refused = await client.text_document_rename_async(T.RenameParams(
+        text_document=doc_id(uri), position=at(text, "not behind", 5), new_name="fl_hip"))
+    assert refused is None
+
+
 # --- completion -----------------------------------------------------------------------------
 
 @aio
