@@ -368,3 +368,12 @@ def test_the_issue_example_on_the_walker_names_its_clash_with_the_bone_back() ->
     controller = issue[len(head):]
     fixed = gpdsl.check(gpdsl.parse(head + re.sub(r"\bback\b", "behind", controller)))
     assert [lt.name for lt in fixed.decls[-1].lets] == ["behind"]  # type: ignore[union-attr]
+
+
+def test_a_parenthesised_name_is_an_expression_not_a_part() -> None:
+    err = error("let x = 1.0\nfl = angle((fl_hip))")
+    assert err.message == "angle expects a joint name, found an expression"
+    ctl = controller("let x = 1.0\nfl = (x) + sin((x))\nbr = x\nfl_foot = true\n"
+                     "br_foot = true")
+    assert ctl.tree("fl") == A.Binary("+", A.Ref("x", Type.NUM),
+                                      A.Unary("sin", A.Ref("x", Type.NUM)))

@@ -277,22 +277,23 @@ class _ToAst(Transformer_NonRecursive):
         if isinstance(inner, A.Num):
             # A fresh node: "-(1.5)" is a negation, only "-1.5" is a constant.
             return A.Num(inner.value, inner.pos)
+        if isinstance(inner, BareName):  # "(x)" is an expression, never a part's name
+            return BareName(inner.name, inner.pos, bare=False)
         return inner
 
     def neg(self, meta: Any, ch: list) -> A.Expr:
         (operand,) = ch
-        operand = self._expr(operand, "-")
         if isinstance(operand, A.Num) and id(operand) in self._literals:
             return A.Num(-operand.value, _pos(meta))
         return A.Unary("-", operand, _pos(meta))
 
     def not_(self, meta: Any, ch: list) -> A.Expr:
-        return A.Unary("not", self._expr(ch[0], "not"), _pos(meta))
+        return A.Unary("not", ch[0], _pos(meta))
 
     def _binary(op: str):  # type: ignore[misc]
         def make(self: _ToAst, meta: Any, ch: list) -> A.Expr:
             left, right = ch
-            return A.Binary(op, self._expr(left, op), self._expr(right, op), _pos(meta))
+            return A.Binary(op, left, right, _pos(meta))
 
         return make
 
@@ -310,14 +311,11 @@ class _ToAst(Transformer_NonRecursive):
     pow = _binary("**")
 
     def ifexpr(self, meta: Any, ch: list) -> A.Expr:
-        c, t, e = (self._expr(x, "if") for x in ch)
+        c, t, e = ch
         return A.If(c, t, e, _pos(meta))
 
     def ref(self, meta: Any, ch: list) -> BareName:
         return BareName(_name(ch[0]), _tpos(ch[0]))
-
-    def _expr(self, x: Any, where: str) -> A.Expr:
-        return x  # kept as the one place a child becomes an operand
 
     def call(self, meta: Any, ch: list) -> A.Expr:
         fn, *args = ch
@@ -336,7 +334,7 @@ class _ToAst(Transformer_NonRecursive):
                 _fail(f"{name} takes {want}, {len(args)} argument(s) given", pos, DslTypeError)
             names = []
             for arg, kind in zip(args, kinds):
-                if not isinstance(arg, BareName):
+                if not (isinstance(arg, BareName) and arg.bare):
                     _fail(f"{name} expects a {kind} name, found an expression",
                           getattr(arg, "pos", pos), DslTypeError)
                 names.append(arg.name)

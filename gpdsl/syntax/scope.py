@@ -28,11 +28,13 @@ class BareName(A.Expr):
     """A bare name while its controller is still being parsed. Never escapes the
     parser: it is a part name or a :class:`~gpdsl.syntax.ast.Ref` by the end."""
 
-    __slots__ = ("name", "pos", "_hash")
+    __slots__ = ("name", "pos", "bare", "_hash")
 
-    def __init__(self, name: str, pos: Pos) -> None:
+    def __init__(self, name: str, pos: Pos | None, bare: bool = True) -> None:
         self.name = name
         self.pos = pos
+        #: not inside parentheses: ``angle((x))`` reads an expression, no part
+        self.bare = bare
         self._hash = None
 
     def _label(self) -> tuple[Any, ...]:
