@@ -2,11 +2,12 @@
 
 Controllers run hundreds of times per simulated second for every individual
 of every generation, so this is the hot path. The generated function is the
-Python a careful person would write by hand: each subtree one expression where
-it can be (see :mod:`gpdsl.compiler.analysis` for where overflow tests go and
-why skipping the others is exact), sensors read once, and ``if`` compiled to
-Python's conditional expression or ``if`` statement, so only the taken branch
-is evaluated.
+Python a careful person would write by hand: each shared subexpression (a
+``let``) computed once into a local before the trees, each subtree one
+expression where it can be (see :mod:`gpdsl.compiler.analysis` for where
+overflow tests go and why skipping the others is exact), sensors read once,
+and ``if`` compiled to Python's conditional expression or ``if`` statement, so
+only the taken branch is evaluated.
 
 Why not one big expression, as DEAP's ``gp.compile`` does? Python's parser
 refuses expressions nested ~200 deep, and trees here can be 10,000 deep. An
@@ -17,9 +18,9 @@ controller needs few); ``if`` statements nested deeper than
 compiles.
 
 Safety: the generated text is built from the AST alone. It contains only
-identifiers the generator makes up (``v``, ``s3``, ``t0``, ``_h2``, ``_sin``),
-fixed operator templates, ``True``/``False`` and ``repr`` of floats checked to
-be finite. Sensors are passed by position; no part name, sensor kind or
+identifiers the generator makes up (``v``, ``s3``, ``t0``, ``l1``, ``_h2``,
+``_sin``: a let is the local ``l{j}``, never its own name), fixed operator
+templates, ``True``/``False`` and ``repr`` of floats checked to be finite. Sensors are passed by position; no part name, sensor kind or
 operator string from a source file is ever pasted into code, and the code runs
 with empty ``__builtins__``.
 """
