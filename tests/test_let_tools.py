@@ -326,3 +326,38 @@ def test_hover_in_a_let_body_and_on_the_word_let() -> None:
     assert body.markdown.endswith("the body of let `back` in controller `trot`")
     word = hover.hover(a, *at("let back"))
     assert word is not None and word.markdown.startswith("`let`: `let NAME = EXPRESSION`")
+
+
+# --- a seed controller with lets through evolution ------------------------------------------
+
+def test_a_seed_with_lets_evolves_and_its_best_keeps_them_in_scope(tmp_path) -> None:
+    from gpdsl.evolution import rundir as R
+    from gpdsl.evolution.engine import evolve
+    from tests.evolve_support import WALKER2, write_program
+
+    seed = WALKER2 + """
+controller shared for walker every 0.4 {
+    let behind = angle(fl_hip) < -90.0
+    fl = if behind then 2.0 else -2.0
+    br = if behind then 2.0 else -2.0
+    fr = if behind then -2.0 else 2.0
+    bl = if behind then -2.0 else 2.0
+    fl_foot = not behind
+    br_foot = not behind
+    fr_foot = behind
+    bl_foot = behind
+}
+"""
+    program = write_program(tmp_path, seed)
+    out = tmp_path / "run"
+    evolve(program, "walker", "tree", out=out, workers=1, seed_controllers=["shared"],
+           population=8, generations=3, seed=1)
+    _, members = R.load_generation(out, 0)
+    assert [lt.name for lt in members[0].genotype.lets] == ["behind"]  # type: ignore[union-attr]
+    module, best = R.best_of(out)
+    creature = module.creature("walker")
+    assert creature is not None
+    gpdsl.check(module)  # every reference of best.gp names a let above it
+    for g in range(3):
+        for m in R.load_generation(out, g)[1]:
+            gpdsl.types.check_controller(m.genotype, creature)
