@@ -65,6 +65,8 @@ WORDS: dict[str, str] = {
     "nop": "the \"nothing\" op-code: a tick in which no component changes",
     "time": "`time : Num`, the clock: the seconds since the evaluation started "
             "(`sin(time * 6.0)` oscillates about once a second); beyond the chapter",
+    "let": "`let NAME = EXPRESSION`: a shared subexpression of a controller, computed "
+           "once per control tick; the statements below it use it by its NAME",
 }
 
 SENSOR_DOCS: dict[str, str] = {

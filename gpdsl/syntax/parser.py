@@ -49,6 +49,7 @@ from gpdsl.syntax.prescan import (KEYWORDS, LINE_BREAKS, MATH_FUNCTIONS, MAX_DEP
                                   too_large)
 from gpdsl.syntax.comments import attach_comments
 from gpdsl.syntax.messages import error_pos, syntax_error
+from gpdsl.syntax.scope import BareName, ScopeError, resolve_lets
 
 __all__ = ["parse", "load", "grammar", "MAX_DEPTH", "KEYWORDS", "MAX_SOURCE_BYTES",
            "LINE_BREAKS"]
@@ -103,16 +104,6 @@ def _pos(meta: Any) -> Pos | None:
 
 def _tpos(tok: Token) -> Pos:
     return Pos(tok.line or 0, tok.column or 0, tok.end_line, tok.end_column)
-
-
-class _NameArg:
-    """A bare name as a call argument: the part a sensor reads."""
-
-    __slots__ = ("name", "pos")
-
-    def __init__(self, name: str, pos: Pos) -> None:
-        self.name = name
-        self.pos = pos
 
 
 class _Located(Exception):
@@ -246,19 +237,24 @@ class _ToAst(Transformer_NonRecursive):
 
     # --- controllers ---
     def controller(self, meta: Any, ch: list) -> A.Controller:
-        name, creature, every, *assigns = ch
+        name, creature, every, *statements = ch
+        try:
+            lets, assigns = resolve_lets(statements)
+        except ScopeError as err:
+            _fail(err.message, err.pos, DslTypeError)
         return A.Controller(
-            _name(name), _name(creature), tuple(assigns), every, pos=_pos(meta)
+            _name(name), _name(creature), assigns, every, lets, pos=_pos(meta)
         )
 
     def assign(self, meta: Any, ch: list) -> A.Assign:
         target, expr = ch
-        if isinstance(expr, _NameArg):  # pragma: no cover - the grammar forbids it
-            _fail("a bare name is not an expression", expr.pos)
-        if A.depth(expr) > MAX_DEPTH:
-            _fail(f"expression nested too deeply (the limit is {MAX_DEPTH} levels)",
-                  _pos(meta))
+        _shallow(expr, meta)
         return A.Assign(_name(target), expr, pos=_pos(meta))
+
+    def let(self, meta: Any, ch: list) -> A.Let:
+        name, expr = ch
+        _shallow(expr, meta)
+        return A.Let(_name(name), expr, pos=_pos(meta))
 
     def sequence(self, meta: Any, ch: list) -> tuple:
         name, creature, every, *commands = ch
@@ -291,22 +287,23 @@ class _ToAst(Transformer_NonRecursive):
         if isinstance(inner, A.Num):
             # A fresh node: "-(1.5)" is a negation, only "-1.5" is a constant.
             return A.Num(inner.value, inner.pos)
+        if isinstance(inner, BareName):  # "(x)" is an expression, never a part's name
+            return BareName(inner.name, inner.pos, bare=False)
         return inner
 
     def neg(self, meta: Any, ch: list) -> A.Expr:
         (operand,) = ch
-        operand = self._expr(operand, "-")
         if isinstance(operand, A.Num) and id(operand) in self._literals:
             return A.Num(-operand.value, _pos(meta))
         return A.Unary("-", operand, _pos(meta))
 
     def not_(self, meta: Any, ch: list) -> A.Expr:
-        return A.Unary("not", self._expr(ch[0], "not"), _pos(meta))
+        return A.Unary("not", ch[0], _pos(meta))
 
     def _binary(op: str):  # type: ignore[misc]
         def make(self: _ToAst, meta: Any, ch: list) -> A.Expr:
             left, right = ch
-            return A.Binary(op, self._expr(left, op), self._expr(right, op), _pos(meta))
+            return A.Binary(op, left, right, _pos(meta))
 
         return make
 
@@ -324,16 +321,11 @@ class _ToAst(Transformer_NonRecursive):
     pow = _binary("**")
 
     def ifexpr(self, meta: Any, ch: list) -> A.Expr:
-        c, t, e = (self._expr(x, "if") for x in ch)
+        c, t, e = ch
         return A.If(c, t, e, _pos(meta))
 
-    def name_arg(self, meta: Any, ch: list) -> _NameArg:
-        return _NameArg(str(ch[0].value), _tpos(ch[0]))
-
-    def _expr(self, x: Any, where: str) -> A.Expr:
-        if isinstance(x, _NameArg):  # pragma: no cover - only calls take names
-            _fail(f"a bare name is not an expression ({where})", x.pos)
-        return x
+    def ref(self, meta: Any, ch: list) -> BareName:
+        return BareName(_name(ch[0]), _tpos(ch[0]))
 
     def call(self, meta: Any, ch: list) -> A.Expr:
         fn, *args = ch
@@ -344,11 +336,6 @@ class _ToAst(Transformer_NonRecursive):
             if len(args) != 1:
                 _fail(f"{name} takes 1 argument, {len(args)} given", pos, DslTypeError)
             (arg,) = args
-            if isinstance(arg, _NameArg):
-                _fail(
-                    f"{name} expects a number expression, found the name '{arg.name}'",
-                    arg.pos, DslTypeError,
-                )
             return A.Unary(name, arg, pos)
         if name in A.SENSORS:
             kinds = A.SENSOR_ARGS[name]
@@ -357,7 +344,7 @@ class _ToAst(Transformer_NonRecursive):
                 _fail(f"{name} takes {want}, {len(args)} argument(s) given", pos, DslTypeError)
             names = []
             for arg, kind in zip(args, kinds):
-                if not isinstance(arg, _NameArg):
+                if not (isinstance(arg, BareName) and arg.bare):
                     _fail(f"{name} expects a {kind} name, found an expression",
                           getattr(arg, "pos", pos), DslTypeError)
                 names.append(arg.name)
@@ -367,6 +354,11 @@ class _ToAst(Transformer_NonRecursive):
 
     def start(self, meta: Any, ch: list) -> list:
         return ch
+
+
+def _shallow(expr: A.Expr, meta: Any) -> None:
+    if A.depth(expr) > MAX_DEPTH:
+        _fail(f"expression nested too deeply (the limit is {MAX_DEPTH} levels)", _pos(meta))
 
 
 # --- fast checks before lark ---------------------------------------------------------
