@@ -33,8 +33,8 @@ of their parents (``copies`` counts the ones that still are). With
 Tournament: ``k`` contestants drawn uniformly *with replacement*; the fittest
 wins, the first drawn on a tie (so no bias towards low indices).
 
-Genotypes are kept normalised: named :data:`KEY_NAME`, without comments, trees
-in the creature's active-component order. Then the canonical text
+Genotypes are kept normalised: named :data:`KEY_NAME`, without comments or lets
+that no tree needs, trees in the creature's active-component order. Then the canonical text
 (``gpdsl.format``) of two equal genotypes is equal, which is what the
 evaluation cache keys on and what is sent to workers.
 """
@@ -46,6 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gpdsl.evolution import lets as shared
 from gpdsl.evolution.islands import migration
 from gpdsl.evolution.options import Options
 from gpdsl.genome.generate import ramped_half_and_half, random_sequence
@@ -90,7 +91,11 @@ def normalise(genotype: Genotype, creature: A.Creature) -> Genotype:
         return A.Sequence(KEY_NAME, creature.name, A.OpTable.of(creature), genotype.codes,
                           genotype.every)
     assigns = tuple(A.Assign(p.name, genotype.tree(p.name)) for p in creature.active)
-    lets = tuple(A.Let(lt.name, lt.expr) for lt in genotype.lets)  # without comments
+    # Without comments, and without the lets no tree needs (a repointed or
+    # crossed-over reference can leave one behind): they change nothing a
+    # creature does, so two controllers that differ only there are one genotype.
+    lets = tuple(A.Let(lt.name, lt.expr)
+                 for lt in A.needed_lets(genotype.lets, (a.expr for a in assigns)))
     return A.Controller(KEY_NAME, creature.name, assigns, genotype.every, lets)
 
 
@@ -269,6 +274,8 @@ def _breed(previous: list[Individual], arrivals: list[Individual], n: int,
         tally.mutations += 1
         if isinstance(g, A.Sequence):
             child: Genotype = mutate_sequence(g, rng, limits)
+        elif options.lets:
+            child = shared.mutate(g, creature, rng, options.p_mut, limits)
         else:
             child = mutate_controller(g, creature, rng, options.p_mut, limits)
         if options.evolve_every and rng.random() < PERIOD_MUTATION:
@@ -298,6 +305,8 @@ def _breed(previous: list[Individual], arrivals: list[Individual], n: int,
             else:
                 assert isinstance(dad.genotype, A.Controller)
                 pair = cross_controllers(mom.genotype, dad.genotype, rng, limits, cuts)
+                if options.lets:
+                    pair = shared.cross(pair[0], pair[1], rng, limits)
             if pair[0] == mom.genotype and pair[1] == dad.genotype:
                 tally.failed_crossovers += 1
             crossed: list[tuple[Genotype, tuple[str, ...], Individual, Individual]] = [

@@ -52,6 +52,7 @@ OPTION_FLAGS: dict[str, str] = {
     "distinct_elites": "--distinct-elites", "evolve_every": "--evolve-every",
     "every_spread": "--every-spread", "clock": "--clock", "islands": "--islands",
     "migration_interval": "--migration-interval", "migrants": "--migrants",
+    "lets": "--lets",
 }
 
 
@@ -207,6 +208,11 @@ def register(subparsers: Any) -> None:
                     help="random trees may read the clock time, seconds since the start, "
                          "beside the sensors (default "
                          f"{on[GENOME_DEFAULTS['tree']['clock']]}; the chapter: off)")
+    ga.add_argument("--lets", action=argparse.BooleanOptionalAction, default=None,
+                    help="trees may name shared subexpressions: mutation also names a "
+                         "subtree (a let), inlines, or points a use at another let, and "
+                         "crossover exchanges let bodies (default "
+                         f"{on[GENOME_DEFAULTS['tree']['lets']]}; the chapter: off)")
     ga.add_argument("--islands", type=_integer(1), metavar="K",
                     help="breed the population as K islands that exchange their best "
                          f"every --migration-interval generations (default {d.islands}: "
@@ -220,7 +226,7 @@ def register(subparsers: Any) -> None:
     ga.add_argument("--chapter", action="store_true",
                     help="the seed chapter's exact operators: no root crossover, no shared "
                          "cuts, uniform cuts, copies allowed, elites may repeat, a fixed "
-                         "control period, no clock, one population (options "
+                         "control period, no clock, no lets, one population (options "
                          "given beside it still apply)")
     ex = p.add_argument_group("execution (does not change the result)")
     ex.add_argument("--workers", type=_integer(1), metavar="N",

@@ -73,7 +73,7 @@ CHAPTER: dict[str, Any] = {
     "no_copies": False, "distinct_elites": False, "evolve_every": False,
     "every_spread": True, "clock": False,
     # One population; the migration settings only matter with islands.
-    "islands": 1, "migration_interval": 5, "migrants": 1,
+    "islands": 1, "migration_interval": 5, "migrants": 1, "lets": False,
 }
 
 #: Whether random trees may read the clock ``time`` (beyond the chapter).
@@ -86,10 +86,12 @@ DEFAULT_EVERY: dict[str, float] = {"tree": 0.2, "sequence": 0.25}
 GENOME_DEFAULTS: dict[str, dict[str, Any]] = {
     "tree": {"every": DEFAULT_EVERY["tree"], "evolve_every": False, "no_copies": False,
              "mutation_rate": 1.0, "crossover_rate": 0.5, "init_max_depth": 4,
-             "root_crossover": True, "across_components": True, "clock": CLOCK_DEFAULT},
+             "root_crossover": True, "across_components": True, "clock": CLOCK_DEFAULT,
+             "lets": False},
     "sequence": {"every": DEFAULT_EVERY["sequence"], "evolve_every": True, "no_copies": True,
                  "mutation_rate": 0.1, "crossover_rate": 0.9, "init_max_depth": 6,
-                 "root_crossover": False, "across_components": False, "clock": False},
+                 "root_crossover": False, "across_components": False, "clock": False,
+                 "lets": False},
 }
 
 
@@ -169,6 +171,7 @@ class Options:
     islands: int = 1
     migration_interval: int = 5
     migrants: int = 1
+    lets: bool | None = None
 
     def __post_init__(self) -> None:
         # Two at least: selection needs something to choose between. Four digits
@@ -213,7 +216,7 @@ class Options:
         _seconds("seconds", self.seconds)
         _seconds("every", self.every)
         for key in ("root_crossover", "shared_cuts", "across_components", "no_copies",
-                    "distinct_elites", "evolve_every", "every_spread", "clock"):
+                    "distinct_elites", "evolve_every", "every_spread", "clock", "lets"):
             if key in GENOME_DEFAULTS["tree"] and getattr(self, key) is None:
                 continue
             if not isinstance(getattr(self, key), bool):
