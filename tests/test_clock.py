@@ -238,16 +238,26 @@ def test_the_readme_clock_example_is_walker_gp_pace_and_walks_as_quoted() -> Non
 
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     section = readme[readme.index("### The clock\n"):readme.index("\n## Command line\n")]
-    (block,) = re.findall(r"```gp\n(.*?)```", section, flags=re.S)
-    shown = gpdsl.check(gpdsl.parse(block))
+    text = " ".join(section.split())
     walker = gpdsl.load(str(WALKER))
+    body = walker.creature("walker")
     pace = next(c for c in walker.controllers if c.name == "pace")
-    assert shown.controllers == (pace,)
-    assert shown.creatures[0] == walker.creature("walker")
-    quoted = re.search(r"walker\.gp:pace` walks ([\d,.]+) cm", " ".join(section.split()))
-    assert quoted is not None
-    result = gpdsl.evaluate(walker.creature("walker"), pace, strict=True)
-    assert result.invalid is None
-    assert f"{result.distance:,.1f}" == quoted.group(1)
     trot = next(c for c in walker.controllers if c.name == "trot")
-    assert result.distance > gpdsl.evaluate(walker.creature("walker"), trot).distance
+    # "the trot above with let behind = ... (and every 0.1)": the README's trot
+    # with that let is pace, tick for tick
+    (let_line,) = re.findall(r"`(let behind = [^`]*)`", text)
+    lets = readme[readme.index("**Shared subexpressions.**"):]
+    block = lets.split("```gp\n")[1].split("```")[0]
+    old_let = re.search(r"let behind = [^\n]*", block)
+    assert old_let is not None
+    changed = block.replace(old_let.group(0), let_line).replace("every 0.4", "every 0.1")
+    timed = next(c for c in gpdsl.check(gpdsl.parse(changed)).controllers if c.name == "trot")
+    a = gpdsl.evaluate(body, timed, trajectory=True)
+    b = gpdsl.evaluate(body, pace, strict=True, trajectory=True)
+    assert a.trajectory is not None and b.trajectory is not None
+    assert [f["states"] for f in a.trajectory["frames"]] == \
+        [f["states"] for f in b.trajectory["frames"]]
+    distance = re.search(r"walker\.gp:pace` walks ([\d,.]+) cm", text)
+    assert distance is not None and b.invalid is None
+    assert f"{b.distance:,.1f}" == distance.group(1)
+    assert b.distance > gpdsl.evaluate(body, trot).distance
