@@ -22,7 +22,6 @@ import gpdsl
 from gpdsl import strategies as gs
 from gpdsl.compiler.interpret import interpret
 from gpdsl.errors import DslError
-from gpdsl.evolution.options import CHAPTER, Options
 from gpdsl.genome.generate import ramped_half_and_half, random_tree, sensor_terminals
 from gpdsl.syntax import ast as A
 from gpdsl.syntax import wire
@@ -179,14 +178,6 @@ def test_a_population_with_the_clock_reads_it_and_passes_the_checker() -> None:
         gpdsl.check(gpdsl.parse(gpdsl.format(A.Module((walker, ctl)))))
     plain = ramped_half_and_half(walker, np.random.default_rng(0), 50, 2, 4)
     assert not any(uses_clock(a.expr) for c in plain for a in c.assigns)
-
-
-def test_the_chapter_has_no_clock_and_old_runs_read_without_one() -> None:
-    assert CHAPTER["clock"] is False
-    old = Options().for_genome("tree").to_json()
-    del old["clock"]
-    assert Options.from_json(old).clock is False
-    assert Options().for_genome("sequence").clock is False
 
 
 def _evolve(tmp_path: Path, *flags: str) -> dict:

@@ -17,7 +17,7 @@ import gpdsl.strategies as gs
 from gpdsl.evolution import rundir as R
 from gpdsl.evolution.breed import Individual, Tally, canonical, next_generation, normalise
 from gpdsl.evolution.engine import evolve
-from gpdsl.evolution.options import CHAPTER, Options
+from gpdsl.evolution.options import Options
 from gpdsl.genome.limits import controller_fits
 from gpdsl.genome.shared import scope_ok
 from gpdsl.lint import warnings
@@ -65,14 +65,6 @@ def test_children_bred_with_lets_are_typed_in_scope_and_within_limits(
         assert kid.text == canonical(g)
         fits_before = all(controller_fits(p.genotype, limits) for p in pop)
         assert controller_fits(g, limits) or not fits_before
-
-
-def test_lets_are_off_for_the_chapter_and_for_old_runs() -> None:
-    assert CHAPTER["lets"] is False
-    old = Options().for_genome("tree").to_json()
-    del old["lets"]
-    assert Options.from_json(old).lets is False
-    assert Options().for_genome("tree").lets is False
 
 
 def test_a_run_with_lets_names_subtrees_checks_and_resumes_identically(tmp_path: Path

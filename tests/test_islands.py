@@ -118,12 +118,19 @@ def test_bad_island_options_are_refused(options: dict, message: str) -> None:
         Options(**options)
 
 
-def test_the_chapter_and_old_runs_have_one_population() -> None:
-    assert CHAPTER["islands"] == 1
+@pytest.mark.parametrize(("keys", "off"), [
+    (("clock",), False), (("lets",), False),
+    (("islands", "migration_interval", "migrants"), 1),
+])
+def test_options_beyond_the_chapter_are_off_for_it_and_for_old_runs(keys: tuple[str, ...],
+                                                                    off: object) -> None:
+    """--clock, --lets and --islands: the chapter's value, and what a run.json
+    written before the option existed is read with (as if it were never there)."""
     old = Options().for_genome("tree").to_json()
-    for key in ("islands", "migration_interval", "migrants"):
+    for key in keys:
         del old[key]
-    assert Options.from_json(old).islands == 1
+    assert getattr(Options.from_json(old), keys[0]) == off == CHAPTER[keys[0]]
+    assert getattr(Options().for_genome("sequence"), keys[0]) == off
 
 
 def test_a_run_with_islands_records_migrants_and_resumes_identically(tmp_path: Path) -> None:
