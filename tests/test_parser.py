@@ -565,10 +565,14 @@ def test_a_missing_brace_blames_the_declaration_left_open(kind: str, name: str,
     assert (err.line, err.column) == (header, 1)  # the next declaration, one line up
 
 
-def test_a_missing_brace_at_the_end_names_the_open_sequence() -> None:
+def test_a_missing_brace_at_the_end_names_the_open_declaration() -> None:
     text = WALKER_SOURCE.rstrip().removesuffix("}")
     with pytest.raises(DslError) as info:
         gpdsl.parse(text, "walker.gp")
+    assert info.value.message == "expected '}' to close controller 'pace' at the end of the file"
+    march = WALKER_SOURCE[:WALKER_SOURCE.index("# The trot again, timed by the clock")]
+    with pytest.raises(DslError) as info:
+        gpdsl.parse(march.rstrip().removesuffix("}"), "walker.gp")
     assert info.value.message == "expected '}' to close sequence 'march' at the end of the file"
 
 
