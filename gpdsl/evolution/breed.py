@@ -46,7 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gpdsl.evolution import lets as shared
+from gpdsl.evolution import lets as with_lets
 from gpdsl.evolution.islands import migration
 from gpdsl.evolution.options import Options
 from gpdsl.genome.generate import ramped_half_and_half, random_sequence
@@ -275,7 +275,7 @@ def _breed(previous: list[Individual], arrivals: list[Individual], n: int,
         if isinstance(g, A.Sequence):
             child: Genotype = mutate_sequence(g, rng, limits)
         elif options.lets:
-            child = shared.mutate(g, creature, rng, options.p_mut, limits)
+            child = with_lets.mutate(g, creature, rng, options.p_mut, limits)
         else:
             child = mutate_controller(g, creature, rng, options.p_mut, limits)
         if options.evolve_every and rng.random() < PERIOD_MUTATION:
@@ -306,7 +306,7 @@ def _breed(previous: list[Individual], arrivals: list[Individual], n: int,
                 assert isinstance(dad.genotype, A.Controller)
                 pair = cross_controllers(mom.genotype, dad.genotype, rng, limits, cuts)
                 if options.lets:
-                    pair = shared.cross(pair[0], pair[1], rng, limits)
+                    pair = with_lets.cross(pair[0], pair[1], rng, limits)
             if pair[0] == mom.genotype and pair[1] == dad.genotype:
                 tally.failed_crossovers += 1
             crossed: list[tuple[Genotype, tuple[str, ...], Individual, Individual]] = [
