@@ -76,9 +76,6 @@ CHAPTER: dict[str, Any] = {
     "islands": 1, "migration_interval": 5, "migrants": 1, "lets": False,
 }
 
-#: Whether random trees may read the clock ``time`` (beyond the chapter).
-CLOCK_DEFAULT = False
-
 #: Control period of random individuals when ``every`` is not given, by genome.
 DEFAULT_EVERY: dict[str, float] = {"tree": 0.2, "sequence": 0.25}
 #: Options whose default depends on the genome (None in :class:`Options` until a
@@ -86,7 +83,7 @@ DEFAULT_EVERY: dict[str, float] = {"tree": 0.2, "sequence": 0.25}
 GENOME_DEFAULTS: dict[str, dict[str, Any]] = {
     "tree": {"every": DEFAULT_EVERY["tree"], "evolve_every": False, "no_copies": False,
              "mutation_rate": 1.0, "crossover_rate": 0.5, "init_max_depth": 4,
-             "root_crossover": True, "across_components": True, "clock": CLOCK_DEFAULT,
+             "root_crossover": True, "across_components": True, "clock": False,
              "lets": False},
     "sequence": {"every": DEFAULT_EVERY["sequence"], "evolve_every": True, "no_copies": True,
                  "mutation_rate": 0.1, "crossover_rate": 0.9, "init_max_depth": 6,

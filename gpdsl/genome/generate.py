@@ -98,6 +98,10 @@ def random_constant(rng: np.random.Generator) -> float:
     return value + 0.0  # -0.0 + 0.0 is 0.0
 
 
+#: The clock as a sensor terminal (:func:`sensor_terminals` with ``clock``).
+CLOCK = A.Sensor(A.CLOCK, ())
+
+
 def sensor_terminals(creature: A.Creature, type: Type, clock: bool = False
                      ) -> tuple[A.Sensor, ...]:
     """The variable terminals of ``type`` over ``creature`` (Figure 6.3, 2D):
@@ -108,13 +112,11 @@ def sensor_terminals(creature: A.Creature, type: Type, clock: bool = False
     if type is Type.BOOL:
         return tuple(A.Sensor("contact", (b,)) for b in bones)
     joints = [j.name for j in creature.parts(A.Joint)]
-    return (*((A.Sensor(A.CLOCK, ()),) if clock else ()),
+    return (*((CLOCK,) if clock else ()),
             *(A.Sensor("angle", (j,)) for j in joints),
             *(A.Sensor("elevation", (b,)) for b in bones))
 
 
-#: The clock as a sensor terminal (:func:`sensor_terminals` with ``clock``).
-CLOCK = A.Sensor(A.CLOCK, ())
 #: Nodes of :func:`oscillator`'s tree.
 OSCILLATOR_SIZE = 4
 
@@ -176,7 +178,7 @@ def _build(creature: A.Creature, type: Type, rng: np.random.Generator, depth: in
                 fn = fits[int(rng.integers(len(fits)))]
         if fn is None:
             leaf = _terminal(t, sensors[t], rng)
-            if leaf == CLOCK and d + 2 <= limits.max_depth \
+            if leaf is CLOCK and d + 2 <= limits.max_depth \
                     and nodes + OSCILLATOR_SIZE + len(slots) <= limits.max_size:
                 leaf = oscillator(rng)
             made.append(leaf)
