@@ -86,10 +86,10 @@ def test_workers_evaluate_source_and_wire_text_exactly_as_the_parent(program: Pa
         texts.append(gpdsl.format(decl))
         wires.append(wire.encode(decl))  # type: ignore[arg-type]
         r = gpdsl.evaluate(creature, decl)  # type: ignore[arg-type]
-        expected.append((r.fitness, r.invalid))
+        expected.append((r.fitness, r.invalid, r.measures))
     assert X.evaluate_texts(gpdsl.format(creature), "walker", texts, None) == expected
     assert X.evaluate_wire(gpdsl.format(creature), "walker", wires, None) == expected
-    # Strict checks change no valid fitness: they only read the world.
+    # Strict checks change no valid fitness nor measure: they only read the world.
     assert X.evaluate_wire(gpdsl.format(creature), "walker", wires, None, True) == expected
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import importlib.resources
 
 import pytest
@@ -266,7 +268,10 @@ def test_token_soup_only_raises_dsl_errors(text: str) -> None:
         pass
 
 
+@functools.cache
 def _from_lark():  # built lazily: hypothesis.extra.lark needs the parser object
+    # Built once: a Lark parser and its strategy cost some 0.3 s to make, more
+    # than an example takes to draw and test.
     from hypothesis.extra.lark import from_lark
 
     lark = Lark(GRAMMAR, parser="lalr", lexer="basic")

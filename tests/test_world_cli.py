@@ -65,6 +65,7 @@ def test_run_subprocess_prints_fitness() -> None:
     assert lines[1].startswith("fitness: ")
     assert lines[2].startswith("distance: ") and lines[2].endswith("cm in 2 s")
     assert lines[3] == "exploded: no"
+    assert lines[4].startswith("behaviour: height 0.") and "contact 0." in lines[4]
 
 
 @pytest.fixture

@@ -31,7 +31,11 @@ of their parents (``copies`` counts the ones that still are). With
 :func:`periods` with probability :data:`PERIOD_MUTATION`.
 
 Tournament: ``k`` contestants drawn uniformly *with replacement*; the fittest
-wins, the first drawn on a tie (so no bias towards low indices).
+wins, the first drawn on a tie (so no bias towards low indices). With
+``archive_parents`` P > 0 and an archive that holds any elite
+(:mod:`gpdsl.evolution.archive`), each parent costs one draw more first: below
+P, the parent is an elite of the archive (one draw), else a tournament's
+winner.
 
 Genotypes are kept normalised: named :data:`KEY_NAME`, without comments or lets
 that no tree needs, trees in the creature's active-component order. Then the canonical text
@@ -43,6 +47,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -57,7 +62,7 @@ from gpdsl.syntax.printer import format
 
 __all__ = ["Individual", "KEY_NAME", "normalise", "canonical", "genotype_size",
            "initial_population", "next_generation", "tournament", "elite_order", "elites",
-           "Tally", "REDRAWS", "PERIODS", "PERIOD_MUTATION", "with_every", "periods"]
+           "Tally", "ParentPool", "REDRAWS", "PERIODS", "PERIOD_MUTATION", "with_every", "periods"]
 
 #: The fixed name genotypes carry in memory, in cache keys and on the wire.
 KEY_NAME = "genotype"
@@ -79,6 +84,9 @@ class Individual:
     seed_controller: str | None = None
     fitness: float = float("nan")
     invalid: str | None = None
+    #: Behaviour of its evaluation (:mod:`gpdsl.world.behaviour`); None when invalid
+    #: or when its result came from a cache rebuilt on resume.
+    measures: tuple[float, float] | None = None
 
     @property
     def exploded(self) -> bool:
@@ -236,29 +244,43 @@ class Tally:
 
 def next_generation(previous: list[Individual], creature: A.Creature, options: Options,
                     rng: np.random.Generator, names: list[str],
-                    tally: Tally | None = None, generation: int = 1) -> list[Individual]:
+                    tally: Tally | None = None, generation: int = 1,
+                    archive: ParentPool | None = None) -> list[Individual]:
     """The next population (generation number ``generation``) from an evaluated
-    one (see the module notes; with ``islands``, :mod:`gpdsl.evolution.islands`)."""
+    one (see the module notes; with ``islands``, :mod:`gpdsl.evolution.islands`;
+    with ``archive_parents``, parents also come from ``archive``,
+    :mod:`gpdsl.evolution.archive`)."""
     options = options.for_genome(
         "sequence" if isinstance(previous[0].genotype, A.Sequence) else "tree")
     tally = tally if tally is not None else Tally()
     if options.islands == 1:
         return _breed(previous, [], options.population, creature, options, rng, names,
-                      tally)
+                      tally, archive)
     out: list[Individual] = []
     for block, arrivals in migration(previous, options, generation):
         out += _breed([previous[i] for i in block], arrivals, len(block), creature, options,
-                      rng, names[len(out):len(out) + len(block)], tally)
+                      rng, names[len(out):len(out) + len(block)], tally, archive)
     return out
+
+
+class ParentPool(Protocol):
+    """Where parents come from beside the tournaments (an
+    :class:`gpdsl.evolution.archive.Archive`)."""
+
+    def __len__(self) -> int: ...
+
+    def pick(self, rng: np.random.Generator) -> Individual: ...
 
 
 def _breed(previous: list[Individual], arrivals: list[Individual], n: int,
            creature: A.Creature, options: Options, rng: np.random.Generator,
-           names: list[str], tally: Tally) -> list[Individual]:
+           names: list[str], tally: Tally,
+           archive: ParentPool | None = None) -> list[Individual]:
     """``n`` individuals bred from ``previous`` (one population, or one island):
     its elites, then ``arrivals`` (migrants from another island) unchanged, then
-    children of its tournament winners."""
+    children of its tournament winners (or of the archive's elites)."""
     fitness = np.array([ind.fitness for ind in previous], dtype=float)
+    stones = options.archive_parents if archive is not None else 0.0
     limits = options.limits
     cuts = options.cuts
     texts = {ind.name: ind.text for ind in previous}
@@ -293,9 +315,17 @@ def _breed(previous: list[Individual], arrivals: list[Individual], n: int,
                 child = mutate_once(g)
         return child
 
+    def parent() -> Individual:
+        # No draw at all without an archive: runs without one stay as they were.
+        if stones > 0.0 and archive is not None and len(archive) and rng.random() < stones:
+            p = archive.pick(rng)
+            texts[p.name] = p.text
+            return p
+        return previous[tournament(fitness, options.tournament, rng)]
+
     while len(out) < n:
-        mom = previous[tournament(fitness, options.tournament, rng)]
-        dad = previous[tournament(fitness, options.tournament, rng)]
+        mom = parent()
+        dad = parent()
         made: list[tuple[Genotype, str, tuple[str, ...]]] = []
         if rng.random() < options.crossover_rate:
             pair: tuple[Genotype, Genotype]

@@ -52,7 +52,7 @@ OPTION_FLAGS: dict[str, str] = {
     "distinct_elites": "--distinct-elites", "evolve_every": "--evolve-every",
     "every_spread": "--every-spread", "clock": "--clock", "islands": "--islands",
     "migration_interval": "--migration-interval", "migrants": "--migrants",
-    "lets": "--lets",
+    "lets": "--lets", "archive_parents": "--archive-parents",
 }
 
 
@@ -223,11 +223,17 @@ def register(subparsers: Any) -> None:
     ga.add_argument("--migrants", type=_integer(1), metavar="N",
                     help="the best individuals each island sends to the next at a "
                          f"migration (default {d.migrants})")
+    ga.add_argument("--archive-parents", type=_probability, metavar="P",
+                    help="keep the fittest individual of each cell of a grid over two "
+                         "behaviour measures (height of the centre of mass, share of bones "
+                         "on the floor) and draw each parent from it with probability P: "
+                         "stepping stones (needs the qd extra, pyribs; default "
+                         f"{d.archive_parents}: the chapter's tournaments only)")
     ga.add_argument("--chapter", action="store_true",
                     help="the seed chapter's exact operators: no root crossover, no shared "
                          "cuts, uniform cuts, copies allowed, elites may repeat, a fixed "
-                         "control period, no clock, no lets, one population (options "
-                         "given beside it still apply)")
+                         "control period, no clock, no lets, one population, no archive "
+                         "(options given beside it still apply)")
     ex = p.add_argument_group("execution (does not change the result)")
     ex.add_argument("--workers", type=_integer(1), metavar="N",
                     help="processes of the pool (default: the usable CPUs; 1 evaluates in "

@@ -54,7 +54,7 @@ import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -72,6 +72,9 @@ from gpdsl.evolution.progress import NullReporter, Reporter, RichReporter
 from gpdsl.files import fsync_dir
 from gpdsl.syntax import ast as A
 from gpdsl.syntax.printer import format
+
+if TYPE_CHECKING:
+    from gpdsl.evolution.archive import Archive
 
 __all__ = ["evolve", "resume", "finish_creation", "RunResult", "CACHE_GENERATIONS",
            "default_out", "prepare"]
@@ -383,6 +386,14 @@ class _Run:
         # checkpoint is written), and each generation's.
         self._inputs: dict[str, Any] | None = None
         self.generation_files: dict[str, Any] = {}
+        # Indices of the individuals the last evaluate() evaluated afresh.
+        self.fresh: list[int] = []
+        # Stepping stones (options.archive_parents): the elites of behaviour.
+        self.archive: Archive | None = None
+        if options.archive_parents > 0:
+            from gpdsl.evolution.archive import Archive
+
+            self.archive = Archive()
 
     @property
     def inputs(self) -> dict[str, Any]:
@@ -414,18 +425,19 @@ class _Run:
                                       self.reporter.advance)
         seconds = time.perf_counter() - t0
         fresh: dict[bytes, Result] = {}
-        for i, (fitness, invalid) in zip(todo, got):
+        for i, (fitness, invalid, measures) in zip(todo, got):
             if not math.isfinite(fitness):  # never expected: the simulator scores blow-ups
                 from gpdsl.world.simulate import PENALTY
 
-                fitness, invalid = PENALTY, "exploded"
-            fresh[keys[i]] = (fitness, invalid)
+                fitness, invalid, measures = PENALTY, "exploded", None
+            fresh[keys[i]] = (fitness, invalid, measures)
         entries: dict[bytes, Result] = {}
         for i, k in enumerate(keys):
             r = results[i] if results[i] is not None else fresh[k]
             assert r is not None
-            pop[i].fitness, pop[i].invalid = r
+            pop[i].fitness, pop[i].invalid, pop[i].measures = r
             entries[k] = r
+        self.fresh = todo
         self.window.append(entries)
         self.window_gens.append(g)
         return len(todo), hits, seconds
@@ -449,7 +461,7 @@ class _Run:
                 return rejected
             got = self.evaluator.evaluate([(pop[i].text, pop[i].genotype) for i in todo],
                                           lambda n: None, strict=True)
-            for i, (_, invalid) in zip(todo, got):
+            for i, (_, invalid, _) in zip(todo, got):
                 key = _digest(pop[i].text)
                 if invalid is None:
                     self.confirmed.add(key)
@@ -459,8 +471,8 @@ class _Run:
                 rejected += 1
                 for ind in pop:
                     if ind.text == pop[i].text:
-                        ind.fitness, ind.invalid = PENALTY, invalid
-                self.window[-1][key] = (PENALTY, invalid)
+                        ind.fitness, ind.invalid, ind.measures = PENALTY, invalid, None
+                self.window[-1][key] = (PENALTY, invalid, None)
 
     def remember_confirmed(self, pop: list[Individual]) -> None:
         """What :meth:`confirm` had confirmed in a generation read back on resume."""
@@ -550,6 +562,8 @@ class _Run:
                       "names": [ind.name for ind in pop], "best": self.best,
                       "cache": {"generations": list(self.window_gens)},
                       M.KEY: files}
+        if self.archive is not None:
+            checkpoint["archive"] = self.archive.to_json()
         R.write_text(d / "checkpoint.json", R.dumps(checkpoint) + "\n")
 
     # -- the loop -------------------------------------------------------------------
@@ -568,10 +582,14 @@ class _Run:
             else:
                 assert pop is not None
                 pop = next_generation(pop, self.creature, opts, self.rng, names, tally,
-                                      generation=g)
+                                      generation=g, archive=self.archive)
             evaluations, hits, eval_seconds = self.evaluate(g, pop)
             rejected = self.confirm(pop)
             stats = _stats(g, pop)
+            if self.archive is not None:
+                # After the strict replays, so a rejected glitch never takes a cell.
+                stats["archive_new"] = self.archive.offer([pop[i] for i in self.fresh], g)
+                stats["archive_cells"] = len(self.archive)
             stats["evaluations"], stats["cache_hits"] = evaluations, hits
             stats["rejected"] = rejected
             stats.update(tally.to_json())
@@ -628,6 +646,12 @@ def evolve(file: str | os.PathLike[str] | A.Module, creature: str, genome: str =
     if len(setup.seeds) > opts.population:
         raise ValueError(f"{len(setup.seeds)} seed controllers do not fit in a population "
                          f"of {opts.population}")
+    if opts.archive_parents > 0:
+        from gpdsl.evolution.archive import missing_pyribs
+
+        why = missing_pyribs()
+        if why is not None:
+            raise ValueError(why)
     target = Path(out) if out is not None else default_out(creature, genome, opts.seed)
     check_out(target)
     evaluator = open_evaluator(setup.creature, opts.seconds, executor=executor,
@@ -708,6 +732,30 @@ def _checkpoint_best(state: _Run, checkpoint: dict[str, Any], root: Path) -> str
     return state.best_text(top, best["generation"])
 
 
+def _checkpoint_archive(root: Path, checkpoint: dict[str, Any],
+                        creature: A.Creature) -> Archive:
+    """The archive of stepping stones the checkpoint saved, its elites read from
+    the population files (which the manifest has vouched for)."""
+    from gpdsl.evolution.archive import Archive
+
+    read: dict[int, list[Individual]] = {}
+
+    def population(g: int) -> list[Individual]:
+        if not 0 <= g <= checkpoint["generation"]:
+            raise ValueError(f"archive elite of generation {g}, which the run has not made")
+        if g not in read:
+            read[g] = _load_population(root, g, creature)
+        return read[g]
+
+    if "archive" not in checkpoint:
+        raise R.RunError("the run keeps an archive (archive_parents) but its checkpoint "
+                         "has none", str(root / "checkpoint.json"), 0, 0)
+    try:
+        return Archive.from_json(checkpoint["archive"], population)
+    except ValueError as err:
+        raise R.RunError(f"bad archive: {err}", str(root / "checkpoint.json"), 0, 0) from None
+
+
 def _resume(root: Path, generations: int | None, workers: int | None,
             executor: str | cf.Executor | None, progress: bool | Reporter,
             on_generation: OnGeneration | None) -> RunResult:
@@ -745,7 +793,9 @@ def _resume(root: Path, generations: int | None, workers: int | None,
                              str(root / "checkpoint.json"), 0, 0) from None
         for g in range(max(0, done - CACHE_GENERATIONS + 1), done + 1):
             pop = _load_population(root, g, setup.creature)
-            window.append((g, {_digest(m.text): (m.fitness, m.invalid) for m in pop}))
+            # Population files keep no measures: only fresh evaluations feed the
+            # archive, and a genotype the cache still knows was offered to it already.
+            window.append((g, {_digest(m.text): (m.fitness, m.invalid, None) for m in pop}))
             window_pops.append(pop)
         assert pop is not None
         if [m.name for m in pop] != checkpoint["names"]:
@@ -798,6 +848,8 @@ def _resume(root: Path, generations: int | None, workers: int | None,
             state.remember_confirmed(members)
         if checkpoint is not None:
             state.best = dict(checkpoint["best"])
+        if state.archive is not None and checkpoint is not None:
+            state.archive = _checkpoint_archive(root, checkpoint, setup.creature)
         if done + 1 >= opts.generations:
             assert state.best is not None
             return RunResult(root, done + 1, state.best["name"], state.best["generation"],

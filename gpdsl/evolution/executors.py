@@ -43,13 +43,16 @@ import os
 import threading
 import time
 from collections.abc import Callable, Sequence
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 from gpdsl.console import check_stop
 from gpdsl.evolution.cluster import connect_dask
 from gpdsl.evolution.pool import ProcessPool, process_pool
 from gpdsl.syntax import ast as A
 from gpdsl.syntax.wire import encode
+
+if TYPE_CHECKING:
+    from gpdsl.world.simulate import EvalResult
 
 __all__ = [
     "Result", "Evaluator", "InlineEvaluator", "ExecutorEvaluator", "open_evaluator",
@@ -58,9 +61,14 @@ __all__ = [
     "MAX_RESTARTS",
 ]
 
-#: (fitness, invalid) of one evaluation: ``invalid`` is None for a valid one, else
-#: the reason (a key of :data:`gpdsl.world.guard.REASONS`).
-Result = tuple[float, "str | None"]
+#: (fitness, invalid, measures) of one evaluation: ``invalid`` is None for a valid
+#: one, else the reason (a key of :data:`gpdsl.world.guard.REASONS`); ``measures``
+#: the behaviour of a valid one (:mod:`gpdsl.world.behaviour`), else None.
+Result = tuple[float, "str | None", "tuple[float, float] | None"]
+
+
+def _result(r: EvalResult) -> Result:
+    return (r.fitness, r.invalid, r.measures)
 
 #: At most this many simulations per submitted task.
 MAX_BATCH = 8
@@ -128,7 +136,7 @@ def evaluate_texts(creature_text: str, name: str, texts: Sequence[str],
         decl = parse(source, filename="<genotype>").decls[0]
         assert isinstance(decl, (A.Controller, A.Sequence))
         r = evaluate(creature, decl, seconds, strict=strict)
-        out.append((r.fitness, r.invalid))
+        out.append(_result(r))
     forget_compiled()
     return out
 
@@ -145,7 +153,7 @@ def evaluate_wire(creature_text: str, name: str, wires: Sequence[str],
     out: list[Result] = []
     for wire in wires:
         r = evaluate(creature, decode(wire), seconds, strict=strict)
-        out.append((r.fitness, r.invalid))
+        out.append(_result(r))
     forget_compiled()
     return out
 
@@ -168,7 +176,7 @@ def _evaluate_asts(creature: A.Creature, genotypes: Sequence[A.Controller | A.Se
     for g in genotypes:
         check_stop()  # Ctrl-C, SIGTERM: stop before, never inside pymunk
         r = evaluate(creature, g, seconds, strict=strict)
-        out.append((r.fitness, r.invalid))
+        out.append(_result(r))
     return out
 
 
@@ -443,7 +451,9 @@ class ExecutorEvaluator:
                 raise EvaluationError(f"Dask workers died running one evaluation ({err})",
                                       "find out what kills them (out of memory?)") from None
             raise
-        return [(float(f), None if e is None else str(e)) for f, e in got]
+        # Plain Python values whatever the executor's serialisation made of them.
+        return [(float(f), None if e is None else str(e),
+                 None if m is None else (float(m[0]), float(m[1]))) for f, e, m in got]
 
     def _keep_finished(self, futures: dict[int, cf.Future[list[Result]]],
                        results: list[list[Result] | None]) -> None:

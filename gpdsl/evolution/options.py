@@ -74,6 +74,8 @@ CHAPTER: dict[str, Any] = {
     "every_spread": True, "clock": False,
     # One population; the migration settings only matter with islands.
     "islands": 1, "migration_interval": 5, "migrants": 1, "lets": False,
+    # Parents from the population's tournaments only, no archive of behaviour.
+    "archive_parents": 0.0,
 }
 
 #: Control period of random individuals when ``every`` is not given, by genome.
@@ -169,6 +171,7 @@ class Options:
     migration_interval: int = 5
     migrants: int = 1
     lets: bool | None = None
+    archive_parents: float = 0.0
 
     def __post_init__(self) -> None:
         # Two at least: selection needs something to choose between. Four digits
@@ -182,6 +185,8 @@ class Options:
             _rate(key, getattr(self, key))
             object.__setattr__(self, key, float(getattr(self, key)))
         _int("tournament", self.tournament, 1)
+        _rate("archive_parents", self.archive_parents)
+        object.__setattr__(self, "archive_parents", float(self.archive_parents))
         _int("elitism", self.elitism, 0)
         if self.elitism >= self.population:
             raise OptionError("{elitism} ({e}) must be smaller than {population} ({n}), "

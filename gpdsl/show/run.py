@@ -61,4 +61,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(f"exploded: {'yes' if result.exploded else 'no'}")
     if result.invalid is not None:
         print(f"invalid: {result.invalid}: {result.why}")
+    if result.measures is not None:
+        height, contact = result.measures
+        print(f"behaviour: height {height:.2f} (the centre of mass's mean height over its "
+              f"drawn), contact {contact:.2f} (the share of bones on the floor)")
     return 0

@@ -52,6 +52,7 @@ from typing import Any, Protocol
 from gpdsl.syntax import ast as A
 from gpdsl.types import check_controller
 from gpdsl.world.actuators import poll_pending
+from gpdsl.world.behaviour import MEASURES, Behaviour
 from gpdsl.world.build import FRAME_DT, World, build
 from gpdsl.world.guard import CHECK_EVERY, POSITION_BOUND, Guard
 from gpdsl.world.sensors import SensorKey, reader
@@ -93,6 +94,8 @@ class EvalResult:
     trajectory: dict[str, Any] | None = None
     invalid: str | None = None
     why: str | None = None
+    #: (height, contact) of a valid evaluation (:mod:`gpdsl.world.behaviour`), else None.
+    measures: tuple[float, float] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {
@@ -100,6 +103,7 @@ class EvalResult:
             "fitness": self.fitness, "distance": self.distance,
             "exploded": self.exploded, "invalid": self.invalid, "why": self.why,
             "seconds": self.seconds, "steps": self.steps,
+            "measures": None if self.measures is None else dict(zip(MEASURES, self.measures)),
         }
         if self.trajectory is not None:
             out["trajectory"] = self.trajectory
@@ -177,7 +181,19 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
 
     clock = world.clock
     guard = Guard(world)
-    check = guard.check
+    behaviour = Behaviour(world)
+    record_behaviour = behaviour.record
+
+    def check(t: float) -> float | None:
+        x = guard.check(t)
+        # Behaviour is sampled at the regular checks only, so strict replays
+        # (a check every step) measure what the regular evaluation measured.
+        if x is not None:
+            step = round(t / dt)
+            if step % CHECK_EVERY == 0 or step == n:
+                record_behaviour()
+        return x
+
     start = check(0.0)
     # A creature drawn beyond the position bound has exploded before it started.
     exploded = start is None
@@ -264,7 +280,8 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
         fitness = abs(distance) if absolute else distance
     return EvalResult(fitness, distance, exploded, done * dt, done, creature.name,
                       controller.name, rec.result() if rec is not None else None,
-                      guard.reason if exploded else None, guard.why if exploded else None)
+                      guard.reason if exploded else None, guard.why if exploded else None,
+                      None if exploded else behaviour.measures())
 
 
 def evaluate(creature: A.Creature, controller: A.Controller | A.Sequence,
