@@ -110,8 +110,32 @@ def _cmd_fmt(args: argparse.Namespace) -> int:
     return status
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+class _Parser(argparse.ArgumentParser):
+    """argparse without abbreviations: ``--generation 3`` is an error with a
+    "did you mean --generations?", never a silent ``--generations 3`` (nor, once
+    another option starting so is added, a different run)."""
+
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+        #: The subcommands' parsers, by name (the top-level parser's only).
+        self.commands: dict[str, argparse.ArgumentParser] = {}
+
+    def unrecognized(self, extra: Sequence[str]) -> str:
+        """The error for arguments none of this parser's options took."""
+        flags = sorted(self._option_string_actions)
+        hints = []
+        for arg in extra:
+            if arg.startswith("-"):
+                close = difflib.get_close_matches(arg.split("=", 1)[0], flags, n=1)
+                if close:
+                    hints.append(f"{arg.split('=', 1)[0]}: did you mean {close[0]}?")
+        message = f"unrecognized arguments: {' '.join(extra)}"
+        return message + ("; " + "; ".join(hints) if hints else "")
+
+
+def build_parser() -> _Parser:
+    parser = _Parser(
         prog="gpdsl",
         description="A typed genetic-programming DSL for evolving physics-based creature "
                     "animations.",
@@ -119,8 +143,9 @@ def build_parser() -> argparse.ArgumentParser:
     from gpdsl import __version__
 
     parser.add_argument("--version", action="version", version=f"gpdsl {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
+    parser.commands = sub.choices
 
     p = sub.add_parser("check", help="type-check files (exit 1 on any error)")
     p.add_argument("files", nargs="+", metavar="FILE")
@@ -155,7 +180,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             if not given:  # `gpdsl` alone: what it can do, not just "COMMAND required"
                 parser.print_help(sys.stderr)
                 return 2
-            args = parser.parse_args(given)
+            args, extra = parser.parse_known_args(given)
+            if extra:
+                # Said by the subcommand's parser, which knows its options.
+                command = parser.commands.get(getattr(args, "command", None) or "", parser)
+                if not isinstance(command, _Parser):  # pragma: no cover
+                    command = parser
+                command.error(command.unrecognized(extra))
             return int(args.func(args) or 0)
         except DslError as err:
             report(err)

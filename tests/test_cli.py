@@ -142,3 +142,38 @@ def test_python_dash_m_gpdsl_is_the_command(good: Path, tmp_path: Path) -> None:
     usage = subprocess.run([sys.executable, "-m", "gpdsl", "lsp", "--help"],
                            capture_output=True, text=True, cwd=tmp_path, timeout=60)
     assert usage.returncode == 0 and usage.stdout.startswith("usage: gpdsl lsp")
+
+
+@pytest.mark.parametrize(("argv", "hint"), [
+    (["evolve", "{good}", "--generation", "3", "--out", "{tmp}/r"],
+     "--generation: did you mean --generations?"),
+    (["run", "{good}:k", "--jsn"], "--jsn: did you mean --json?"),
+    (["run", "{good}:k", "--second=2"], "--second: did you mean --seconds?"),
+    (["check", "{good}", "--quie"], "--quie: did you mean --quiet?"),
+    (["fmt", "{good}", "--wid", "60"], "--wid: did you mean --width?"),
+    (["experiment", "{tmp}/e.toml", "--paralel", "2"], "--paralel: did you mean --parallel?"),
+])
+def test_an_option_prefix_is_refused_with_the_option_it_may_mean(
+        argv: list[str], hint: str, good: Path, tmp_path: Path, capsys) -> None:
+    """argparse's abbreviations are off: a prefix never silently runs as the option."""
+    argv = [a.format(good=good, tmp=tmp_path) for a in argv]
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert f"gpdsl {argv[0]}: error: unrecognized arguments:" in err and hint in err
+    assert "Traceback" not in err and not (tmp_path / "r").exists()
+
+
+def test_an_unknown_experiment_key_or_option_gets_a_did_you_mean(tmp_path: Path) -> None:
+    from gpdsl.experiment.spec import ExperimentError, parse_experiment
+
+    creature = tmp_path / "c.gp"
+    creature.write_text(GOOD)
+    base = 'creatures = ["c.gp"]\nseeds = 2\nthreshold = 1.0\n'
+    with pytest.raises(ExperimentError, match=r"unknown key\(s\) baseline \(did you mean "
+                                              r"'baselines'\?\)"):
+        parse_experiment(base + 'baseline = ["k"]\n[configs.a]\n', tmp_path / "e.toml")
+    with pytest.raises(ExperimentError, match=r"unknown option 'generation' \(did you mean "
+                                              r"'generations'\?\)"):
+        parse_experiment(base + "[configs.a]\ngeneration = 3\n", tmp_path / "e.toml")

@@ -7,7 +7,7 @@ An experiment is every named *configuration* on every *creature*, once per
     # Paths are relative to this file.
     creatures = ["../creatures/walker.gp", "../creatures/figure61.gp:figure61"]
     seeds = 10                  # seeds 0..9, or a list such as [3, 7, 11]
-    threshold = 100.0           # success: a best of at least this many cm
+    threshold = 100.0           # required: success is a best of at least this many cm
     # threshold = { walker = 300.0, figure61 = 150.0 }   # or one per creature
     baselines = ["trot", "inch"]  # hand-written controllers shown beside
     # out = "runs/my-experiment"  # default: runs/<this file's name> in the
@@ -43,6 +43,7 @@ not a regular file is opened (a FIFO would block the open for good).
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 import os
 import re
@@ -231,9 +232,10 @@ def _options(path: Path, where: str, table: Any) -> dict[str, Any]:
                                "configuration name with a dot needs quotes: "
                                f"[configs.\"{where[9:-1]}.{raw}\"]")
         if key not in _FIELDS and key not in _EXTRA:
-            known = ", ".join(sorted(k.replace("_", "-") for k in
-                                     (*_FIELDS, *_EXTRA, *_ALIASES) if k != "seed"))
-            raise _error(path, f"{where}: unknown option {raw!r}; options: {known}")
+            names = sorted(k.replace("_", "-") for k in (*_FIELDS, *_EXTRA, *_ALIASES)
+                           if k != "seed")
+            raise _error(path, f"{where}: unknown option {raw!r}{_did_you_mean(raw, names)}; "
+                               f"options: {', '.join(names)}")
         if key in out:
             raise _error(path, f"{where}: option {raw!r} is given twice (also as "
                                f"{out_raw[key]!r})")
@@ -339,6 +341,11 @@ def _seeds(path: Path, value: Any) -> tuple[int, ...]:
                        f"found {_show(value)}")
 
 
+def _did_you_mean(word: str, names: list[str]) -> str:
+    near = difflib.get_close_matches(word.replace("_", "-"), names, n=1)
+    return f" (did you mean {near[0]!r}?)" if near else ""
+
+
 def _thresholds(path: Path, value: Any, names: list[str]) -> dict[str, float]:
     def number(v: Any, where: str) -> float:
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
@@ -383,7 +390,8 @@ def _parse(text: str, path: Path, out: str | Path | None) -> Experiment:
                                  else None, str(path), text) from None
     unknown = sorted(set(data) - set(_TOP_KEYS))
     if unknown:
-        raise _error(path, f"unknown key(s) {', '.join(unknown)}; an experiment has "
+        hints = "".join(_did_you_mean(k, list(_TOP_KEYS)) for k in unknown)
+        raise _error(path, f"unknown key(s) {', '.join(unknown)}{hints}; an experiment has "
                            f"{', '.join(_TOP_KEYS)}")
     for key in ("creatures", "seeds", "threshold", "configs"):
         if key not in data:
