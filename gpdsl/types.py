@@ -423,7 +423,14 @@ def check_creature(creature: A.Creature) -> A.Creature:
 
 def check_controller(ctl: A.Controller | A.Sequence, creature: A.Creature,
                      module: A.Module | None = None) -> A.Controller | A.Sequence:
-    """Check one controller or sequence against its creature."""
+    """Check one controller or sequence against its creature. Anything else
+    (None, a name, a module) is a TypeError saying what was given."""
+    if not isinstance(creature, A.Creature):
+        raise TypeError(f"the creature must be a gpdsl Creature (module.creature(NAME)), "
+                        f"not {_kind(creature)}")
+    if not isinstance(ctl, (A.Controller, A.Sequence)):
+        raise TypeError(f"the controller must be a gpdsl Controller or Sequence "
+                        f"(module.find(NAME)), not {_kind(ctl)}")
     err = _Errors(module)
     if ctl.creature != creature.name:
         err.add(f"{'sequence' if isinstance(ctl, A.Sequence) else 'controller'} "
@@ -433,6 +440,15 @@ def check_controller(ctl: A.Controller | A.Sequence, creature: A.Creature,
         _check_controller(ctl, creature, err)
     err.raise_if_any()
     return ctl
+
+
+def _kind(value: object) -> str:
+    if value is None:
+        return "None (is the name misspelt? module.creature() and module.find() "\
+            "return None for a name they do not have)"
+    if isinstance(value, str):
+        return f"the string {value!r} (look it up first: module.find({value!r}))"
+    return f"a {type(value).__name__}"
 
 
 def check_expr(tree: A.Expr, creature: A.Creature) -> Type:

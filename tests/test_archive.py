@@ -21,7 +21,6 @@ from gpdsl.evolution.archive import CELLS, Archive
 from gpdsl.evolution.breed import Individual, canonical, next_generation, normalise
 from gpdsl.evolution.engine import evolve
 from gpdsl.evolution.options import CHAPTER, Options, OptionError
-from gpdsl.syntax import ast as A
 from gpdsl.world.behaviour import MEASURES
 from gpdsl.world.simulate import evaluate
 from tests.conftest import examples

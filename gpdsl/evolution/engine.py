@@ -117,7 +117,7 @@ def _names(decls: Iterable[Any]) -> str:
     return ", ".join(f"'{d.name}'" for d in decls) or "none"
 
 
-def prepare(file: str | os.PathLike[str] | A.Module, creature: str, genome: str,
+def prepare(file: str | os.PathLike[str] | A.Module, creature: str | None, genome: str,
             seed_controllers: Iterable[str | Genotype] = ()) -> _Setup:
     """Read, check and resolve everything a run needs from its program, raising a
     located :class:`~gpdsl.errors.DslError` for any mistake, before anything is
@@ -138,6 +138,12 @@ def prepare(file: str | os.PathLike[str] | A.Module, creature: str, genome: str,
         return DslError.at(message, pos, filename, text)
 
     first = module.decls[0].pos if module.decls else None
+    if creature is None:  # the file's only creature, as `gpdsl evolve FILE` takes it
+        if len(module.creatures) != 1:
+            raise error(f"{len(module.creatures)} creatures to choose from "
+                        f"({_names(module.creatures)}); name one: evolve(FILE, 'NAME')",
+                        first)
+        creature = module.creatures[0].name
     body = module.find(creature)
     if not isinstance(body, A.Creature):
         what = "" if body is None else (
@@ -615,15 +621,16 @@ def _reporter(progress: bool | Reporter) -> Reporter:
     return progress
 
 
-def evolve(file: str | os.PathLike[str] | A.Module, creature: str, genome: str = "tree", *,
+def evolve(file: str | os.PathLike[str] | A.Module, creature: str | None = None,
+           genome: str = "tree", *,
            seed_controllers: Iterable[str | Genotype] = (),
            out: str | os.PathLike[str] | None = None,
            workers: int | None = None, executor: str | cf.Executor | None = None,
            progress: bool | Reporter = False, on_generation: OnGeneration | None = None,
            options: Options | None = None, **option_values: Any) -> RunResult:
     """Evolve controllers of ``genome`` kind ("tree" or "sequence") for ``creature``
-    of the program ``file`` and write the run to ``out`` (default
-    :func:`default_out`).
+    of the program ``file`` (default: its only creature) and write the run to
+    ``out`` (default :func:`default_out`).
 
     GA options are :class:`~gpdsl.evolution.options.Options` fields, given as
     ``options=`` or as keywords (``population=50, seed=3``). ``executor`` is
@@ -652,7 +659,8 @@ def evolve(file: str | os.PathLike[str] | A.Module, creature: str, genome: str =
         why = missing_pyribs()
         if why is not None:
             raise ValueError(why)
-    target = Path(out) if out is not None else default_out(creature, genome, opts.seed)
+    target = Path(out) if out is not None else default_out(setup.creature.name, genome,
+                                                           opts.seed)
     check_out(target)
     evaluator = open_evaluator(setup.creature, opts.seconds, executor=executor,
                                workers=workers)

@@ -314,3 +314,46 @@ def damage_error(root: Path, damages: list[Damage], done: int) -> R.RunError:
     err = R.RunError(f"{first.problem}{more}; {advice}", str(root / first.path), 0, 0)
     err.others = [R.RunError(d.problem, str(root / d.path), 0, 0) for d in rest]
     return err
+
+
+class DamagedRunError(R.RunError):
+    """A run directory whose files are not what its checkpoint vouches for. Its
+    text names every damaged file (``.others`` lists the rest one by one)."""
+
+    def render(self) -> str:
+        return "\n".join([R.RunError.render(self), *(e.render() for e in self.others)])
+
+
+def verified_checkpoint(root: Path, label: str) -> dict[str, Any] | None:
+    """The checkpoint of the run in ``root`` (None before its first), with every
+    file it vouches for checked, for readers (``gpdsl.Run``, SPECs naming a
+    run): a :class:`DamagedRunError` names each damaged file. A run being
+    written may checkpoint again while it is checked (its files then run ahead
+    of the checkpoint read), so damage counts only when the checkpoint did not
+    change meanwhile. ``label`` is the run as the user named it."""
+    import shlex
+
+    path = root / "checkpoint.json"
+    for _ in range(5):
+        before = _read(path)
+        try:
+            checkpoint = R.read_checkpoint(root)
+        except R.RunError as err:
+            if _read(path) != before:
+                continue
+            err.message += ("; it records what every other file should hold, so it "
+                            "cannot be recomputed: remove it, and gpdsl evolve --resume "
+                            f"{shlex.quote(label)} redoes the run from its seed")
+            raise
+        if checkpoint is None:
+            return None
+        damages = verify(root, checkpoint)
+        if not damages:
+            return checkpoint
+        if _read(path) != before:
+            continue
+        err = damage_error(root, damages, checkpoint["generation"])
+        out = DamagedRunError(f"the run is damaged: {err.message}", err.filename, 0, 0)
+        out.others = err.others
+        raise out
+    raise R.RunError("its checkpoint kept changing while it was read; try again", label, 0, 0)

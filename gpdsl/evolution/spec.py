@@ -81,9 +81,13 @@ def split_spec(spec: str) -> RunSpec | None:
 def resolve_spec(rs: RunSpec) -> tuple[A.Module, A.Creature, A.Controller | A.Sequence, float]:
     """(module, creature, controller, recorded fitness) for a run spec; the module
     holds both the creature and the controller, already type-checked."""
+    from gpdsl.evolution.manifest import verified_checkpoint
     from gpdsl.evolution.rundir import best_of, load_generation, read_run
 
     run = read_run(Path(rs.rundir))
+    # What the checkpoint vouches for is checked before anything is replayed,
+    # as gpdsl.Run and --resume do: a damaged run is said, not played.
+    verified_checkpoint(Path(rs.rundir), rs.rundir)
     if rs.generation is not None:
         _has_generation(rs)
     if rs.generation is None and rs.name is None:

@@ -41,12 +41,9 @@ from gpdsl.syntax import ast as A
 __all__ = ["Run", "DamagedRunError"]
 
 
-class DamagedRunError(R.RunError):
-    """A run directory whose files are not what its checkpoint vouches for. Its
-    text names every damaged file (``.errors`` lists them one by one)."""
-
-    def render(self) -> str:
-        return "\n".join([R.RunError.render(self), *(e.render() for e in self.others)])
+#: A run directory whose files are not what its checkpoint vouches for (its
+#: text names every damaged file; ``.others`` lists the rest one by one).
+DamagedRunError = M.DamagedRunError
 
 
 def _writer(root: Path) -> dict[str, Any] | None:
@@ -112,35 +109,9 @@ class Run:
 
     # --- opening ---------------------------------------------------------------------
     def _verified_checkpoint(self) -> dict[str, Any] | None:
-        """The checkpoint, with every file it vouches for checked. A run being
-        written may checkpoint again while it is checked (its files then run
-        ahead of the checkpoint read): so damage counts only when the
-        checkpoint did not change meanwhile."""
-        path = self.path / "checkpoint.json"
-        for _ in range(5):
-            before = _bytes(path)
-            try:
-                checkpoint = R.read_checkpoint(self.path)
-            except R.RunError as err:
-                if _bytes(path) != before:
-                    continue
-                err.message += ("; it records what every other file should hold, so it "
-                                "cannot be recomputed: remove it, and gpdsl evolve --resume "
-                                f"{shlex.quote(self.label)} redoes the run from its seed")
-                raise
-            if checkpoint is None:
-                return None
-            damages = M.verify(self.path, checkpoint)
-            if not damages:
-                return checkpoint
-            if _bytes(path) != before:
-                continue
-            err = M.damage_error(self.path, damages, checkpoint["generation"])
-            out = DamagedRunError(f"the run is damaged: {err.message}", err.filename, 0, 0)
-            out.others = err.others
-            raise out
-        raise R.RunError("its checkpoint kept changing while it was read; try again",
-                         self.label, 0, 0)
+        """The checkpoint, with every file it vouches for checked
+        (:func:`gpdsl.evolution.manifest.verified_checkpoint`)."""
+        return M.verified_checkpoint(self.path, self.label)
 
     def _read_generations(self) -> list[dict[str, Any]]:
         from gpdsl.show.runspec import read_generations
@@ -367,8 +338,3 @@ class Run:
                 f"({self.state}){best}>")
 
 
-def _bytes(path: Path) -> bytes | None:
-    try:
-        return path.read_bytes()
-    except OSError:
-        return None
