@@ -464,3 +464,32 @@ def test_an_experiment_file_that_is_a_fifo_or_a_folder_is_refused(tmp_path: Path
     assert done.returncode == 1 and "not a regular file" in done.stderr
     (tmp_path / "d.toml").mkdir()
     assert "a folder, not an experiment file" in _error_of(tmp_path / "d.toml", capsys)
+
+
+def test_baselines_are_played_as_long_as_the_runs_beside_them(grid, tmp_path: Path) -> None:
+    """Issue 19, item 1: with `seconds = 1.0` runs are evaluated for 1 s, and so is
+    the hand-written controller they are compared with; the headers say so."""
+    import gpdsl
+
+    folder, summary = grid  # WALKER2's walker lasts 2 s
+    md = (folder / "out" / "summary.md").read_text()
+    assert "Distances in cm in 2 s (the best" in md and "ten seconds" not in md
+    path = _write(tmp_path, "creatures = [\"walker2.gp:walker\"]\nseeds = 1\nthreshold = 1.0\n"
+                            "baselines = [\"trot\"]\n[options]\npopulation = 4\n"
+                            "generations = 1\n[configs.short]\ngenome = \"tree\"\n"
+                            "seconds = 1.0\n[configs.whole]\ngenome = \"tree\"\n",
+                  "short.toml")
+    exp = load_experiment(path, tmp_path / "out")
+    run_grid(exp, workers=1)
+    got = summarize(exp, audit=False)
+    write_summary(exp, got)
+    module = gpdsl.check(gpdsl.load(tmp_path / "walker2.gp"))
+    walker, trot = module.creature("walker"), module.find("trot")
+    assert [(b["seconds"], b["distance"]) for b in got["baselines"]] == \
+        [(s, gpdsl.evaluate(walker, trot, s).fitness) for s in (1.0, 2.0)]
+    assert [c["seconds_per_evaluation"] for c in got["results"]] == [1.0, 2.0]
+    md = (tmp_path / "out" / "summary.md").read_text()
+    assert "Distances in cm in each configuration's evaluation time (1 s, 2 s)" in md
+    assert " cm in 1 s, `trot` (tree) " in md and " cm in 2 s." in md
+    page = (tmp_path / "out" / "summary.html").read_text()
+    assert "evaluation time (1 s, 2 s)" in page and " cm in 1 s" in page

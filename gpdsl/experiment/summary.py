@@ -108,16 +108,36 @@ def _baselines(exp: Experiment) -> list[dict[str, Any]]:
 
     out = []
     for ref in exp.creatures:
+        # Played for as long as the evolved runs they stand beside are evaluated:
+        # once per duration the configurations use.
+        durations = sorted({_duration(cfg, ref) for cfg in exp.configs})
         for name in exp.baselines:
             decl = ref.module.find(name)
             if not isinstance(decl, (A.Controller, A.Sequence)) or decl.creature != ref.name:
                 continue
-            r = evaluate(ref.creature, decl, trajectory=True)
-            found = [str(f) for f in audit_result(r, ref.creature, limit=3)]
-            out.append({"creature": ref.name, "controller": name,
-                        "genome": "sequence" if isinstance(decl, A.Sequence) else "tree",
-                        "distance": r.fitness, "invalid": r.invalid, "audit": found})
+            for seconds in durations:
+                r = evaluate(ref.creature, decl, seconds, trajectory=True)
+                found = [str(f) for f in audit_result(r, ref.creature, limit=3)]
+                out.append({"creature": ref.name, "controller": name,
+                            "genome": "sequence" if isinstance(decl, A.Sequence) else "tree",
+                            "seconds": seconds, "distance": r.fitness, "invalid": r.invalid,
+                            "audit": found})
     return out
+
+
+def _duration(cfg: Any, ref: Any) -> float:
+    """Seconds per evaluation of ``cfg``'s runs on the creature of ``ref``."""
+    seconds = cfg.options_for(0).seconds
+    return float(seconds if seconds is not None else ref.creature.setting("duration"))
+
+
+def _in_seconds(seconds: list[float]) -> str:
+    """ "in 10 s", or each duration when configurations differ."""
+    spans = sorted(set(seconds))
+    if len(spans) == 1:
+        return f"in {spans[0]:g} s"
+    return "in each configuration's evaluation time (" + ", ".join(
+        f"{v:g} s" for v in spans) + ")"
 
 
 def _curve(runs: list[dict[str, Any]]) -> dict[str, list[float]]:
@@ -154,7 +174,7 @@ def summarize(exp: Experiment, *, audit: bool = True) -> dict[str, Any]:
             threshold = exp.threshold(ref.name)
             wins = sum(b >= threshold for b in bests)
             cell = {"config": cfg.name, "creature": ref.name, "genome": cfg.genome,
-                    "threshold": threshold, "best": S.describe(bests),
+                    "seconds_per_evaluation": _duration(cfg, ref), "threshold": threshold, "best": S.describe(bests),
                     "successes": wins, "success_rate": wins / len(runs),
                     "evaluations_to_threshold": S.median_or_none(
                         [r["evaluations_to_threshold"] for r in runs]),
@@ -261,6 +281,18 @@ def overview(summary: dict[str, Any]) -> list[list[str]]:
     return rows
 
 
+def _durations(summary: dict[str, Any]) -> list[float]:
+    # Summaries written before durations were recorded were all of ten seconds.
+    return [c.get("seconds_per_evaluation", 10.0) for c in summary["results"]] or [10.0]
+
+
+def _baseline_seconds(summary: dict[str, Any], baseline: dict[str, Any]) -> str:
+    """ " in 5 s" after a baseline's distance where the durations differ."""
+    if len(set(_durations(summary))) == 1:
+        return ""
+    return f" in {baseline.get('seconds', 10.0):g} s"
+
+
 def overview_head(summary: dict[str, Any]) -> list[str]:
     return ["configuration"] + [f"{c} (≥ {summary['thresholds'][c]:g})"
                                 for c in summary["creatures"]]
@@ -270,9 +302,9 @@ def to_markdown(summary: dict[str, Any]) -> str:
     """The summary as Markdown: an overview, then one section per creature."""
     parts = [f"# Experiment {summary['experiment']}", "",
              f"{summary['finished']} of {summary['runs']} runs; seeds "
-             f"{', '.join(map(str, summary['seeds']))}. Distances in cm in ten seconds "
-             "(the best of each run); wall times depend on the machine and on how many "
-             "runs shared it.", "",
+             f"{', '.join(map(str, summary['seeds']))}. Distances in cm "
+             f"{_in_seconds(_durations(summary))} (the best of each run); wall times depend "
+             "on the machine and on how many runs shared it.", "",
              "Median [quartiles] of the best distance, and the runs that reached the "
              "threshold:", "",
              _md_table(overview_head(summary), overview(summary)), ""]
@@ -283,6 +315,7 @@ def to_markdown(summary: dict[str, Any]) -> str:
         if base:
             parts.append("Hand-written: " + ", ".join(
                 f"`{b['controller']}` ({b['genome']}) {_n(b['distance'])} cm"
+                + _baseline_seconds(summary, b)
                 + (" (invalid)" if b["invalid"] or b["audit"] else "") for b in base) + ".")
             parts.append("")
         pairs = [p for p in summary["comparisons"] if p["creature"] == creature]
@@ -329,9 +362,9 @@ def to_html(summary: dict[str, Any]) -> str:
     e = html.escape
     body = [f"<h1>Experiment {e(summary['experiment'])}</h1>",
             f"<p>{summary['finished']} of {summary['runs']} runs; seeds "
-            f"{e(', '.join(map(str, summary['seeds'])))}. Distances in cm in ten seconds "
-            "(the best of each run): median [quartiles], and the runs that reached the "
-            "threshold.</p>", _html_table(overview_head(summary), overview(summary))]
+            f"{e(', '.join(map(str, summary['seeds'])))}. Distances in cm "
+            f"{e(_in_seconds(_durations(summary)))} (the best of each run): median "
+            "[quartiles], and the runs that reached the threshold.</p>", _html_table(overview_head(summary), overview(summary))]
     for creature in summary["creatures"]:
         body.append(f"<h2>{e(creature)} <small>threshold "
                     f"{summary['thresholds'][creature]:g} cm</small></h2>")
@@ -340,7 +373,8 @@ def to_html(summary: dict[str, Any]) -> str:
         if base:
             body.append("<p>Hand-written: " + ", ".join(
                 f"<code>{e(b['controller'])}</code> ({e(b['genome'])}) "
-                f"{_n(b['distance'])} cm" for b in base) + ".</p>")
+                f"{_n(b['distance'])} cm{e(_baseline_seconds(summary, b))}"
+                for b in base) + ".</p>")
         body.append(_chart(summary, creature))
         pairs = [p for p in summary["comparisons"] if p["creature"] == creature]
         if pairs:
