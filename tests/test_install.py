@@ -18,6 +18,9 @@ from pathlib import Path
 
 import pytest
 
+# Fresh virtual environments and wheel builds, tens of seconds each.
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parent.parent
 PROBE = ("import gpdsl, sys; m = gpdsl.check(gpdsl.load(sys.argv[1])); "
          "print(gpdsl.__file__); print(','.join(d.name for d in m.decls))")

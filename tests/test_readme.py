@@ -77,6 +77,7 @@ def demo_folder(tmp_path_factory) -> Path:
     return folder
 
 
+@pytest.mark.slow
 def test_the_demo_walks_from_the_defaults_for_seeds_0_1_2(demo_folder: Path,
                                                           monkeypatch, capsys) -> None:
     monkeypatch.chdir(demo_folder)
@@ -101,6 +102,7 @@ def test_the_demo_walks_from_the_defaults_for_seeds_0_1_2(demo_folder: Path,
     assert not list(demo_folder.glob("*.gif"))
 
 
+@pytest.mark.slow
 def test_the_other_genome_gives_what_the_readme_quotes(demo_folder: Path,
                                                        monkeypatch) -> None:
     monkeypatch.chdir(demo_folder)
@@ -114,6 +116,7 @@ def test_the_other_genome_gives_what_the_readme_quotes(demo_folder: Path,
         assert distance == pytest.approx(quoted, abs=0.05)
 
 
+@pytest.mark.slow
 def test_the_seed_controller_example_runs_as_quoted(demo_folder: Path, monkeypatch) -> None:
     monkeypatch.chdir(demo_folder)
     commands = _demo_commands()
