@@ -36,6 +36,11 @@ example creatures; the tables are in ``docs/experiments.md``):
   nothing; with it and distinct elites the walker's median rose from 667 to
   699 cm), off for trees, where it lost on the walker. ``shared_cuts`` and
   ``internal_cuts`` are off: neither won on more than one creature.
+* ``lets`` on for trees (sequences have no trees to share): mutation also
+  names subtrees, inlines lets and points uses at other lets, crossover
+  exchanges let bodies. Ahead on the walker's seeds 0-9 and fresh seeds 10-19,
+  the quadruped and the held-out long-legged quadruped (A12 0.68, 0.68, 0.70,
+  0.72), even on figure61, the crank, the ring and the worm's twenty seeds.
 * limits: :class:`gpdsl.genome.Limits` except ``max_size``, 200 nodes per tree
   rather than 1,000: bloat makes evaluation slower (the compiled controller runs
   120 times per simulated second) long before it makes a better walker.
@@ -86,7 +91,7 @@ GENOME_DEFAULTS: dict[str, dict[str, Any]] = {
     "tree": {"every": DEFAULT_EVERY["tree"], "evolve_every": False, "no_copies": False,
              "mutation_rate": 1.0, "crossover_rate": 0.5, "init_max_depth": 4,
              "root_crossover": True, "across_components": True, "clock": False,
-             "lets": False},
+             "lets": True},
     "sequence": {"every": DEFAULT_EVERY["sequence"], "evolve_every": True, "no_copies": True,
                  "mutation_rate": 0.1, "crossover_rate": 0.9, "init_max_depth": 6,
                  "root_crossover": False, "across_components": False, "clock": False,
