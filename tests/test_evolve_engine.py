@@ -391,8 +391,9 @@ def test_noop_mutations_are_counted() -> None:
     trot = gpdsl.format(gpdsl.parse(WALKER2).find("trot"))
     pop = _population(creature, [trot] * 6, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
     names = [R.individual_name(1, i) for i in range(6)]
-    # p_mut 0: every mutation changes nothing; no crossover: every child is mutated.
-    chapter = Options(population=6, elitism=0, crossover_rate=0.0, p_mut=0.0)
+    # p_mut 0 and no lets (whose mutations name, inline and repoint whatever
+    # p_mut is): every mutation changes nothing; no crossover: every child is mutated.
+    chapter = Options(population=6, elitism=0, crossover_rate=0.0, p_mut=0.0, lets=False)
     tally = Tally()
     kids = next_generation(pop, creature, chapter, np.random.default_rng(1), names, tally)
     assert tally.mutations == 6 and tally.noop_mutations == 6 and tally.copies == 6

@@ -45,11 +45,11 @@ class Individual:
 
     @property
     def size(self) -> int:
-        """Nodes of its trees, or op-codes of its sequence (as generations.jsonl
-        counts them)."""
-        if isinstance(self.controller, A.Sequence):
-            return len(self.controller.codes)
-        return sum(A.size(a.expr) for a in self.controller.assigns)
+        """Nodes of its trees and let bodies, or op-codes of its sequence (as
+        generations.jsonl counts them: :func:`gpdsl.evolution.breed.genotype_size`)."""
+        from gpdsl.evolution.breed import genotype_size
+
+        return genotype_size(self.controller)
 
     def _caption(self) -> str:
         bits = [f"{self.name} (generation {self.generation})",
