@@ -283,7 +283,9 @@ def _relabel(node: A.Expr, text: str) -> A.Expr:
         return dataclasses.replace(node, value=text == "true")
     assert isinstance(node, A.Sensor)
     kind, _, args = text.partition("(")
-    return dataclasses.replace(node, kind=kind, args=tuple(args.rstrip(")").split(", ")))
+    # The clock is written bare: `time`, no arguments.
+    return dataclasses.replace(node, kind=kind,
+                               args=tuple(args.rstrip(")").split(", ")) if args else ())
 
 
 def _replay(old: A.Expr, new: A.Expr, actions: list[Action]) -> A.Expr:

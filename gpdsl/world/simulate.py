@@ -121,10 +121,16 @@ def _tick_step(k: int, every: float, dt: float) -> int:
     return math.ceil(k * every / dt - 1e-9)
 
 
+#: Called twice at each control tick: (physics step, the index of the op-code a
+#: sequence plays or None, False) before the tick reads or sets anything, then
+#: (the same, True) after it set its states, before the physics step.
+OnTick = Callable[[int, "int | None", bool], None]
+
+
 def simulate(world: World, controller: A.Controller | A.Sequence, *,
              compiled: CompiledLike | None = None, seconds: float | None = None,
              trajectory: bool = False, absolute: bool = False,
-             strict: bool = False) -> EvalResult:
+             strict: bool = False, on_tick: OnTick | None = None) -> EvalResult:
     """Play ``controller`` on a freshly built ``world`` and score it.
 
     ``compiled`` is the compiled form of a tree controller (compiled here with
@@ -132,6 +138,8 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
     ``strict`` checks the world after every physics step instead of every
     :data:`CHECK_EVERY` (about twice the cost): evolution confirms its best
     individuals this way, so a glitch between two checks cannot make a best.
+    ``on_tick`` watches every control tick (:mod:`gpdsl.world.trace`); the
+    result is the same with it as without.
     """
     every_check = 1 if strict else CHECK_EVERY
     creature = world.creature
@@ -175,8 +183,10 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
         if tuple(tree.components) != tuple(p.name for p in creature.active):
             raise ValueError("compiled controller's components do not match the creature")
         read = reader(world, tree.sensors)
-        every = controller.every or dt
-        per_step = every <= dt  # no period, or one shorter than a physics step
+        every = max(controller.every or dt, dt)
+        # No period, or one shorter than a physics step: the hot loop below,
+        # unless ticks are watched (the other loop then ticks every step alike).
+        per_step = every <= dt and on_tick is None
         codes, ncodes, moves = (), 0, []
 
     clock = world.clock
@@ -236,18 +246,23 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
         else:
             for i in range(n):
                 if i == next_tick:
+                    clock[0] = i * dt
+                    if ncodes:
+                        op = k % ncodes
+                    if on_tick is not None:
+                        on_tick(i, op, False)
                     if ctl is not None:
-                        clock[0] = i * dt
                         states = ctl(read())
                         if states != prev:
                             for a, s in zip(acts, states):
                                 a.set(s)
                             prev = states
                     elif ncodes:
-                        op = k % ncodes
-                        move = moves[codes[op]]
+                        move = moves[codes[op]]  # type: ignore[index]
                         if move is not None:
                             move[0].set(move[1])
+                    if on_tick is not None:
+                        on_tick(i, op, True)
                     k += 1
                     next_tick = _tick_step(k, every, dt)
                 if pending:
