@@ -18,7 +18,7 @@ from gpdsl.syntax import ast as A
 from gpdsl.world import actuators as act
 from gpdsl.world.audit import audit, audit_result, declared_budget
 from gpdsl.world.build import STABLE_OMEGA_DT, build
-from gpdsl.world.guard import REASONS, Guard, energy_budget
+from gpdsl.world.guard import FIXES, REASONS, Guard, energy_budget
 from gpdsl.world.simulate import PENALTY, evaluate
 from tests.conftest import examples
 from tests.world_support import EXAMPLES, example
@@ -74,6 +74,11 @@ def test_springs_too_stiff_for_the_time_step_are_clamped_and_say_so() -> None:
     springs = [a for a in w.actuators if isinstance(a, act.SpringActuator)]
     assert springs and all(a.constraint.stiffness < 5000.0 for a in springs)
     assert len(w.notes) == 2 and all("stiffness 5000" in n for n in w.notes)
+    # The note says what to change, not only what was simulated.
+    for a, note in zip(springs, w.notes):
+        top = f"{a.constraint.stiffness:.4g}"
+        assert f"simulated at {top} per cm. Declare {top} or less" in note
+        assert "give its bones more mass" in note
     for a in springs:
         (ia, ib), (la, lb) = a.bones, a.anchors
         kappa = sum(1.0 / w.bones[i].mass + (x * x + y * y) / w.bones[i].body.moment
@@ -119,6 +124,20 @@ def test_guard_reports_each_reason() -> None:
         spoil(w)
         assert guard.check(1.5) is None
         assert guard.reason == reason and reason in REASONS and "1.50 s" in guard.why
+    # Each reason comes with what to change in the creature (gpdsl run prints it).
+    assert set(FIXES) == set(REASONS)
+    assert all("stiffness" in fix and "more mass" in fix for fix in FIXES.values())
+
+
+def test_run_says_how_to_fix_an_invalid_evaluation(monkeypatch: pytest.MonkeyPatch,
+                                                   capsys) -> None:
+    from gpdsl.cli import main
+
+    monkeypatch.setattr(act, "CLAW_STRENGTH", math.inf)  # the glitch the guard catches
+    assert main(["run", os.path.join(DATA, "adversarial.gp") + ":fell"]) == 0
+    out = capsys.readouterr().out
+    reason = out.split("invalid: ")[1].split(":")[0]
+    assert reason in REASONS and f"to fix: {FIXES[reason]}\n" in out
 
 
 def test_energy_budget_bounds_every_example_gait() -> None:

@@ -78,7 +78,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(f"distance: {cm(result.distance)} cm in {result.seconds:g} s")
     print(f"exploded: {'yes' if result.exploded else 'no'}")
     if result.invalid is not None:
+        from gpdsl.world.guard import FIXES
+
         print(f"invalid: {result.invalid}: {result.why}")
+        print(f"to fix: {FIXES[result.invalid]}")
     if result.measures is not None:
         height, contact = result.measures
         print(f"behaviour: height {height:.2f} (the centre of mass's mean height over its "

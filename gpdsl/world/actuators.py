@@ -70,7 +70,9 @@ def _clamped(world: B.World, what: str, name: str, stiffness: float, kappa: floa
         return stiffness
     world.notes.append(f"{what} '{name}': stiffness {stiffness:g} is more than the "
                        f"time step integrates between its bones; simulated at {top:.4g} "
-                       f"{unit}")
+                       f"{unit}. Declare {top:.4g} or less to get what you write, or give "
+                       f"its bones more mass: the stiffest spring the step integrates "
+                       f"grows with them")
     return top
 
 

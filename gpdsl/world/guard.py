@@ -46,7 +46,7 @@ from gpdsl.syntax import ast as A
 from gpdsl.world.actuators import AngularActuator, MotorActuator, SpringActuator
 from gpdsl.world.build import STANDARD_GRAVITY, World
 
-__all__ = ["Guard", "energy_budget", "REASONS", "CHECK_EVERY", "POSITION_BOUND",
+__all__ = ["Guard", "energy_budget", "REASONS", "FIXES", "CHECK_EVERY", "POSITION_BOUND",
            "FLOOR_TOLERANCE", "JOINT_TOLERANCE"]
 
 #: Physics steps between checks (1/4 s at 120 steps per second).
@@ -64,6 +64,19 @@ REASONS: dict[str, str] = {
     "floor": "a bone went through the floor",
     "joint": "a joint tore apart",
     "energy": "the body gained more energy than its gravity and actuators can supply",
+}
+
+#: What to change in the creature when an evaluation is invalid for each reason:
+#: the forces come from the springs and claws, and what a joint or the floor
+#: holds against them grows with the bones' mass.
+FIXES: dict[str, str] = {
+    "exploded": "lower the stiffness and damping of its springs, or give its bones "
+                "more mass",
+    "floor": "lower the stiffness of the springs that press the bone down, or give "
+             "the bone more mass",
+    "joint": "lower the stiffness of the springs pulling at that joint, or give its "
+             "two bones more mass",
+    "energy": "lower the stiffness of its springs, or give its bones more mass",
 }
 
 
