@@ -180,6 +180,17 @@ def test_sequences_align_opcodes(tmp_path: Path, capsys) -> None:
                                     "    s.contract [-nop-] k.grip {+k.release+} s.relax"]
 
 
+def test_a_sequences_stat_counts_op_codes_in_one_row(tmp_path: Path, capsys) -> None:
+    path = write(tmp_path, "sequence p for c { s.contract nop k.grip s.relax }\n"
+                           "sequence q for c { s.contract k.grip k.release s.relax }\n")
+    assert main(["diff", "--stat", f"{path}:p", f"{path}:q"]) == 1
+    rows = capsys.readouterr().out.splitlines()
+    assert [r for r in rows if "distance" in r and "total" not in r] == [
+        "  op-codes  distance    2 op-codes  delete=1 insert=1"]
+    assert rows[-1] == "  total edit distance 2 op-codes"
+    assert not any(" p " in r or "edits" in r for r in rows)
+
+
 def test_long_sequences_wrap_at_the_printers_width(tmp_path: Path, capsys) -> None:
     words = ["s.contract", "k.grip", "s.relax", "t.contract", "k.release"] * 12
     new = list(words)

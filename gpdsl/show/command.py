@@ -245,8 +245,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("new", metavar="B")
     shown = p.add_mutually_exclusive_group()
     shown.add_argument("--stat", action="store_true",
-                       help="edit counts and edit distance (nodes touched) per "
-                            "component")
+                       help="edit counts and edit distance per component (nodes "
+                            "touched; for a sequence, one row of op-codes)")
     shown.add_argument("--script", action="store_true",
                        help="the edit script (update, move, delete, insert, replace by "
                             "AST path) instead of the marked program")

@@ -396,12 +396,16 @@ def render_stat(d: ControllerDiff) -> str:
         return ""
     lines = _head(d, False)
     changed = [c for c in d.components if c.actions]
-    width = max((len(c.name) for c in changed), default=0)
-    for c in changed:
+    # A sequence is one list of op-codes, not a component's tree: its row says
+    # so, and its distance counts op-codes where a tree's counts nodes.
+    unit = "nodes" if d.kind == "tree" else "op-codes"
+    names = [c.name if d.kind == "tree" else "op-codes" for c in changed]
+    width = max((len(n) for n in names), default=0)
+    for name, c in zip(names, changed):
         counts = " ".join(f"{k}={n}" for k, n in sorted(c.counts().items()))
-        lines.append(f"  {c.name:<{width}}  edits {c.distance:>4}  {counts}")
+        lines.append(f"  {name:<{width}}  distance {c.distance:>4} {unit}  {counts}")
     total = sum(c.distance for c in changed)
-    lines.append(f"  total edit distance {total} nodes"
+    lines.append(f"  total edit distance {total} {unit}"
                  + (f" ({len(changed)} of {len(d.components)} components changed)"
                     if d.kind == "tree" else ""))
     return "\n".join(lines) + "\n"
