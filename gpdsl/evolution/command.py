@@ -230,10 +230,11 @@ def register(subparsers: Any) -> None:
                          "stepping stones (needs the qd extra, pyribs; default "
                          f"{d.archive_parents}: the chapter's tournaments only)")
     ga.add_argument("--chapter", action="store_true",
-                    help="the seed chapter's exact operators: no root crossover, no shared "
-                         "cuts, uniform cuts, copies allowed, elites may repeat, a fixed "
-                         "control period, no clock, no lets, one population, no archive "
-                         "(options given beside it still apply)")
+                    help="the seed chapter's operators, and only those (the chapter gives "
+                         "no population, selection, rates or limits): no root crossover, no "
+                         "shared cuts, uniform cuts, copies allowed, elites may repeat, a "
+                         "fixed control period, no clock, no lets, one population, no "
+                         "archive (options given beside it still apply)")
     ex = p.add_argument_group("execution (does not change the result)")
     ex.add_argument("--workers", type=_integer(1), metavar="N",
                     help="processes of the pool (default: the usable CPUs; 1 evaluates in "

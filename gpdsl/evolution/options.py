@@ -28,7 +28,7 @@ example creatures; the tables are in ``docs/experiments.md``):
   take the runner-up's slot.
 * ``every`` (the control period of random individuals): 0.2 s for trees, which
   beat reading the sensors every physics step (gpdsl 0.1, the chapter) by 4x on
-  the walker; 0.25 s for sequences, the chapter's tick. ``evolve_every``: on
+  the walker; 0.25 s for sequences, gpdsl 0.1's tick (the chapter gives none). ``evolve_every``: on
   for sequences (each individual carries its period and mutation moves it;
   evolution settles on 0.025-0.1 s, and the walker's median went from 131 to
   667 cm), off for trees (it lost to a fixed 0.2 s).

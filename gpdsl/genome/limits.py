@@ -1,8 +1,9 @@
 """Size limits on genotypes, shared by generation, crossover and mutation.
 
 Without limits, one-point crossover of trees bloats them (Koza 1992, ch. 6) and
-one-point crossover of sequences lets lengths drift without bound (seed
-chapter, 6.3.1: "lengths may change"). One :class:`Limits` object bounds both
+one-point crossover of sequences lets lengths drift without bound (the seed
+chapter's 6.3.1 cuts each parent at its own random point, so a child can be
+longer than both parents). One :class:`Limits` object bounds both
 genotypes and every operator applies it the same way:
 
 * **generation** never builds an over-limit genotype (the generator stops
