@@ -106,7 +106,7 @@ MISTAKES = [
     (["--executor", "threads"], 2, "unknown executor 'threads'"),
     (["--executor", "dask://127.0.0.1:1"], 2, "--workers sizes the process pool"),
     (["--genome", "forest"], 2, "invalid choice"),
-    ([f"--seed-controller=trot" for _ in range(7)], 2,
+    (["--seed-controller=trot" for _ in range(7)], 2,
      "7 seed controllers do not fit in a population of 6"),
 ]
 

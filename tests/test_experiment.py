@@ -380,7 +380,7 @@ def test_a_creature_file_error_names_the_experiment_file_and_key(
     path = tmp_path / "e" / "e.toml"
     path.write_text(ONE.format(c=f'"{creature}"'), encoding="utf-8")
     err = _error_of(path, capsys)
-    assert err.startswith(f"{path}: ") and f"creatures[0]: " in err.splitlines()[0]
+    assert err.startswith(f"{path}: ") and "creatures[0]: " in err.splitlines()[0]
     assert says in err
 
 

@@ -13,7 +13,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import gpdsl
-import gpdsl.strategies as gs
 from gpdsl.genome import CHAPTER_CUTS, Cuts, Limits, cross_controllers, cross_trees
 from gpdsl.genome.tree import crossover_points
 from gpdsl.syntax import ast as A
@@ -112,7 +111,6 @@ def test_across_components_children_are_typed_parents_unchanged_limits_kept(
 
 
 def test_across_components_spreads_a_condition_to_other_components():
-    creature = gpdsl.parse(WALKER_SRC).creature("walker")
     module = gpdsl.parse(WALKER_SRC + """
 controller mom for walker {
     fl = 1.0  fr = 1.0  bl = 1.0  br = 1.0

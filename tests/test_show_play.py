@@ -239,11 +239,11 @@ def test_the_gif_draws_a_motor_unlike_an_angular_spring() -> None:
     assert at_hip.get(rgb(STATE_COLORS[2]), 0) > 10 and rgb(MOTOR_COLORS[2]) not in at_hip
     # forward, off and reverse are three different pictures, not three colours of one
     shapes = []
-    for st in (0, 1, 2):
-        near = picture(still(sc, spin=st))
+    for spin in (0, 1, 2):
+        near = picture(still(sc, spin=spin))
         shapes.append({(x, y) for x in range(int(hub[0] - r), int(hub[0] + r) + 1)
                        for y in range(int(hub[1] - r), int(hub[1] + r) + 1)
-                       if near.getpixel((x, y)) == rgb(MOTOR_COLORS[st])})
+                       if near.getpixel((x, y)) == rgb(MOTOR_COLORS[spin])})
     reverse, off, forward = shapes
     assert reverse != forward and len(off) < min(len(reverse), len(forward))
     mirrored = {(round(2 * hub[0]) - x - 1, y) for x, y in forward}

@@ -14,7 +14,7 @@ from gpdsl.world import build as B
 from gpdsl.world.actuators import AngularActuator, MotorActuator, SpringActuator
 from gpdsl.world.sensors import track_contact
 from tests.conftest import examples
-from tests.world_support import creature, step, world
+from tests.world_support import step, world
 
 ONE_BONE = """
 creature stick {

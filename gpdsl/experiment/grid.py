@@ -34,7 +34,6 @@ import json
 import threading
 import time
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 from gpdsl.evolution import rundir as R

@@ -53,7 +53,7 @@ from gpdsl.syntax import ast as A
 from gpdsl.types import check_controller
 from gpdsl.world.actuators import poll_pending
 from gpdsl.world.behaviour import MEASURES, Behaviour
-from gpdsl.world.build import FRAME_DT, World, build
+from gpdsl.world.build import World, build
 from gpdsl.world.guard import CHECK_EVERY, POSITION_BOUND, Guard
 from gpdsl.world.sensors import SensorKey, reader
 from gpdsl.world.trajectory import Recorder

@@ -25,7 +25,6 @@ per second, the share of ticks with no bone on the floor, and per joint with a
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -160,7 +159,6 @@ def trace(creature: A.Creature, controller: A.Controller | A.Sequence,
     acts = world.actuators
     claws = tuple((a.name, a) for a in acts if isinstance(a, ClawActuator))
     bones = tuple((b.body, b.local_end, b.radius, b.mass) for b in world.bones)
-    mass = world.total_mass
     limited = []
     for part in creature.parts(A.Joint):
         if part.limit is not None:
