@@ -28,7 +28,6 @@ from gpdsl.errors import DslError
 from gpdsl.files import write_atomic
 from gpdsl.syntax.parser import load, parse
 from gpdsl.syntax.printer import WIDTH, format
-from gpdsl.types import check
 
 # report, seconds_arg and use_color live in gpdsl.console (the subcommands use
 # them too); they are re-exported here for scripts that imported them from the CLI.
@@ -44,36 +43,93 @@ _COMMAND_MODULES = (
 )
 
 
+def _check_paths(given: Sequence[str]) -> list[str]:
+    """FILEs as given, a folder as every ``*.gp`` below it (sorted), ``-`` as is."""
+    import os
+    from pathlib import Path
+
+    out: list[str] = []
+    for path in given:
+        if path != "-" and os.path.isdir(path):
+            found = sorted(str(p) for p in Path(path).rglob("*.gp") if p.is_file())
+            if not found:
+                raise DslError("no .gp file in this folder", path, 0, 0)
+            out += found
+        else:
+            out.append(path)
+    return out
+
+
 def _cmd_check(args: argparse.Namespace) -> int:
-    # Warnings (gpdsl.lint) are printed for files that check; like ruff's and
-    # mypy's notes they never change the exit status, which says "well typed".
-    from gpdsl.lint import warnings
+    # Every stage at once, as the language server reports them: what does not
+    # parse is reported and set aside, and the rest is still checked and linted
+    # (gpdsl.lsp.analysis.findings). Warnings (gpdsl.lint), like ruff's and
+    # mypy's notes, never change the exit status, which says "well typed".
+    import json
+
+    from gpdsl.lsp.analysis import findings
+    from gpdsl.syntax.parser import decode_source, read_source
 
     failed = 0
     warned = 0
     color = use_color(sys.stderr)
-    for path in args.files:
+    records: list[dict[str, object]] = []
+    paths = _check_paths(args.files)
+    for path in paths:
+        name = "<stdin>" if path == "-" else path
         try:
-            module = check(load(path))
+            text = (decode_source(sys.stdin.buffer.read(), name) if path == "-"
+                    else read_source(path))
         except DslError as err:
-            report(err)
+            errors, found_warnings = err.errors, []
+        else:
+            found = findings(text, name)
+            errors, found_warnings = found.errors, found.warnings
+        if errors:
             failed += 1
+        warned += len(found_warnings)
+        if args.output_format == "json":
+            records += [_record(e, "error") for e in errors]
+            records += [_record(w, "warning") for w in found_warnings]
             continue
-        for w in warnings(module):
+        for e in errors:
+            report(e) if not e.others else report(_alone(e))
+        for w in found_warnings:
             text = w.render()
             if color:  # as report() paints errors, in yellow
                 head, _, rest = text.partition("\n")
                 head = head.replace(": warning:", ": \x1b[1;33mwarning\x1b[0m:", 1)
                 text = f"\x1b[1m{head}\x1b[0m" + ("\n" + rest if rest else "")
             print(text, file=sys.stderr)
-            warned += 1
+    if args.output_format == "json":
+        print(json.dumps(records, indent=2))
+        return 1 if failed else 0
     noted = f", {warned} warning{'s' if warned != 1 else ''}" if warned else ""
     if failed:
-        print(f"{failed} of {len(args.files)} file(s) failed{noted}", file=sys.stderr)
+        print(f"{failed} of {len(paths)} file(s) failed{noted}", file=sys.stderr)
         return 1
     if not args.quiet:
-        print(f"{len(args.files)} file(s) ok{noted}")
+        print(f"{len(paths)} file(s) ok{noted}")
     return 0
+
+
+def _alone(e: DslError) -> DslError:
+    """``e`` without the errors it carries (each is reported on its own)."""
+    import copy
+
+    one = copy.copy(e)
+    one.others = []
+    return one
+
+
+def _record(d: object, severity: str) -> dict[str, object]:
+    """A diagnostic for tools (``--output-format json``), as ruff's JSON has them:
+    where it starts and ends (1-based; 0 when unknown), what it says."""
+    return {"filename": getattr(d, "filename", None), "severity": severity,
+            "line": getattr(d, "line", 0), "column": getattr(d, "column", 0),
+            "end_line": getattr(d, "end_line", None),
+            "end_column": getattr(d, "end_column", None),
+            "message": getattr(d, "message", str(d))}
 
 
 def _cmd_fmt(args: argparse.Namespace) -> int:
@@ -147,9 +203,16 @@ def build_parser() -> _Parser:
     sub.required = True
     parser.commands = sub.choices
 
-    p = sub.add_parser("check", help="type-check files (exit 1 on any error)")
-    p.add_argument("files", nargs="+", metavar="FILE")
+    p = sub.add_parser("check", help="type-check files (exit 1 on any error)",
+                       description="Parse, check and lint programs, reporting the errors "
+                                   "of every stage at once.")
+    p.add_argument("files", nargs="+", metavar="FILE",
+                   help="a .gp file, a folder (every .gp file below it), or - for "
+                        "standard input")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing when all is well")
+    p.add_argument("--output-format", choices=("text", "json"), default="text",
+                   help="text (default): located messages with the source line; json: "
+                        "one list of every error and warning on standard output, for tools")
     p.set_defaults(func=_cmd_check)
 
     p = sub.add_parser("fmt", help="rewrite files in canonical form")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -177,3 +178,64 @@ def test_an_unknown_experiment_key_or_option_gets_a_did_you_mean(tmp_path: Path)
     with pytest.raises(ExperimentError, match=r"unknown option 'generation' \(did you mean "
                                               r"'generations'\?\)"):
         parse_experiment(base + "[configs.a]\ngeneration = 3\n", tmp_path / "e.toml")
+
+
+BROKEN = GOOD + """
+sequence q for c {
+    s.contract x.grip
+}
+
+controller m for c {
+    s = angle(zz) / 45.0
+}
+"""
+
+
+def test_check_reports_the_errors_of_every_stage_at_once(tmp_path: Path, capsys) -> None:
+    """Issue 19, item 6: a bad command in a sequence (a parse-stage error) no longer
+    hides an unknown joint in a controller (a type error)."""
+    path = tmp_path / "broken.gp"
+    path.write_text(BROKEN)
+    assert main(["check", str(path)]) == 1
+    err = capsys.readouterr().err
+    assert f"{path}:13:16: error: 'x' is not an active component of creature 'c'" in err
+    assert f"{path}:17:9: error: angle expects a joint of creature 'c', found unknown " \
+           "name 'zz'" in err
+    # Warnings of a file with errors are shown too, as the language server shows them.
+    assert err.rstrip().endswith("1 of 1 file(s) failed, 1 warning")
+
+
+def test_check_takes_folders_and_standard_input(tmp_path: Path, good: Path, capsys,
+                                                monkeypatch) -> None:
+    (tmp_path / "deep" / "er").mkdir(parents=True)
+    (tmp_path / "deep" / "er" / "broken.gp").write_text(BROKEN)
+    (tmp_path / "deep" / "notes.txt").write_text("not a program")
+    assert main(["check", str(tmp_path)]) == 1
+    assert "1 of 2 file(s) failed" in capsys.readouterr().err  # good.gp and broken.gp
+    (tmp_path / "empty").mkdir()
+    assert main(["check", str(tmp_path / "empty")]) == 1
+    assert "no .gp file in this folder" in capsys.readouterr().err
+    done = subprocess.run([sys.executable, "-m", "gpdsl", "check", "-"], input=BROKEN,
+                          capture_output=True, text=True)
+    assert done.returncode == 1 and "<stdin>:17:9: error: angle expects a joint" in \
+        done.stderr
+    done = subprocess.run([sys.executable, "-m", "gpdsl", "check", "-", "-q"], input=GOOD,
+                          capture_output=True, text=True)
+    assert done.returncode == 0 and done.stdout == "" and "error" not in done.stderr
+
+
+def test_check_output_format_json_lists_every_diagnostic(tmp_path: Path, capsys) -> None:
+    path = tmp_path / "broken.gp"
+    path.write_text(BROKEN)
+    assert main(["check", "--output-format", "json", str(path)]) == 1
+    out = capsys.readouterr()
+    records = json.loads(out.out)
+    assert out.err == ""
+    assert [(r["severity"], r["line"], r["column"]) for r in records
+            if r["severity"] == "error"] == [("error", 13, 16), ("error", 17, 9)]
+    assert all(r["filename"] == str(path) and r["message"] for r in records)
+    assert records[1]["end_line"] == 17 and records[1]["end_column"] > 9
+    good = tmp_path / "good.gp"
+    good.write_text(GOOD.replace("spring s a.mid b.mid", "spring s a.start b.end"))
+    assert main(["check", "--output-format", "json", str(good)]) == 0
+    assert all(r["severity"] == "warning" for r in json.loads(capsys.readouterr().out))

@@ -41,7 +41,7 @@ from __future__ import annotations
 import bisect
 from dataclasses import dataclass, field
 
-from gpdsl.errors import DslError, DslSyntaxError, DslTypeError
+from gpdsl.errors import DslError, DslSyntaxError, DslTypeError, DslWarning
 from gpdsl.lint import warnings as lint_warnings
 from gpdsl.syntax import ast as A
 from gpdsl.syntax.parser import parse
@@ -86,23 +86,46 @@ class Analysis:
     broken: set[str] = field(default_factory=set)
 
 
-def analyse(text: str, filename: str = "<lsp>") -> Analysis:
-    """Diagnostics and index of ``text`` (see the module notes)."""
-    lines = Lines(text)
+@dataclass(slots=True)
+class Findings:
+    """Every error and warning of one text, from every stage at once: what does
+    not parse is reported and blanked, and the rest is parsed, checked and
+    linted (what ``gpdsl check`` prints, and what the diagnostics are made of)."""
+
+    module: A.Module | None
+    errors: list[DslError]
+    warnings: list[DslWarning]
+    broken: set[str]
+    clean: bool
+
+
+def findings(text: str, filename: str, lexed: Lexed | None = None,
+             lines: Lines | None = None) -> Findings:
+    """The :class:`Findings` of ``text`` (``lexed`` and ``lines`` if made already)."""
+    lines = lines if lines is not None else Lines(text)
     too_big = size_error(text) is not None
     whole = too_big or bad_break(text) is not None
-    lexed = Lexed([], [], False) if too_big else lex(text)
+    if lexed is None:
+        lexed = Lexed([], [], False) if too_big else lex(text)
     module, errors, broken, clean = _parse_recovering(text, filename, lexed, lines, whole)
-    diagnostics = [_diagnostic(e, lexed, lines, "error") for e in errors]
+    warnings: list[DslWarning] = []
     if module is not None:
         try:
             check(module)
         except DslTypeError as err:
-            for e in err.errors:
-                if not _about_broken(e, broken):
-                    diagnostics.append(_diagnostic(e, lexed, lines, "error"))
-        for w in lint_warnings(module):
-            diagnostics.append(_diagnostic(w, lexed, lines, "warning"))
+            errors += [e for e in err.errors if not _about_broken(e, broken)]
+        warnings = list(lint_warnings(module))
+    return Findings(module, errors, warnings, broken, clean)
+
+
+def analyse(text: str, filename: str = "<lsp>") -> Analysis:
+    """Diagnostics and index of ``text`` (see the module notes)."""
+    lines = Lines(text)
+    lexed = Lexed([], [], False) if size_error(text) is not None else lex(text)
+    found = findings(text, filename, lexed, lines)
+    module, broken, clean = found.module, found.broken, found.clean
+    diagnostics = [_diagnostic(e, lexed, lines, "error") for e in found.errors]
+    diagnostics += [_diagnostic(w, lexed, lines, "warning") for w in found.warnings]
     diagnostics.sort(key=lambda d: (d.span.line, d.span.col, d.severity != "error"))
     index = build_index(module, lexed)
     creatures: dict[str, A.Creature] = {}

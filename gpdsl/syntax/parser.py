@@ -483,6 +483,13 @@ def _bad_command(table: A.OpTable, cname: str, comp: str, state: str) -> str:
 def load(path: str | os.PathLike[str]) -> A.Module:
     """Read and parse a file (UTF-8, with or without a byte-order mark). Non-UTF-8
     bytes are a :class:`DslSyntaxError`."""
+    return parse(read_source(path), filename=os.fspath(path))
+
+
+def read_source(path: str | os.PathLike[str]) -> str:
+    """A program file's text, read as :func:`load` reads it (a file that cannot be
+    read is a :class:`DslError`, one too large or not UTF-8 a
+    :class:`DslSyntaxError`)."""
     name = os.fspath(path)
     try:
         with open(name, "rb") as f:
@@ -494,6 +501,12 @@ def load(path: str | os.PathLike[str]) -> A.Module:
         raise DslError(f"cannot read file: {err.strerror or err}", name, 0, 0) from None
     if len(data) > MAX_SOURCE_BYTES:  # it grew while being read, or is no regular file
         raise DslSyntaxError(too_large(len(data), exact=False), name)
+    return decode_source(data, name)
+
+
+def decode_source(data: bytes, name: str) -> str:
+    """Program text from bytes (UTF-8, a byte-order mark dropped; anything else a
+    :class:`DslSyntaxError` at the first bad byte)."""
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as err:
@@ -506,5 +519,5 @@ def load(path: str | os.PathLike[str]) -> A.Module:
         ) from None
     # Some Windows editors start UTF-8 files with a byte-order mark; it is no
     # character of the program (editors do not show it, so columns skip it).
-    return parse(text.removeprefix("\ufeff"), filename=name)
+    return text.removeprefix("\ufeff")
 
