@@ -497,6 +497,39 @@ async def test_rename_a_let_and_refuse_a_parts_name(client: LanguageClient) -> N
     assert refused is None
 
 
+# --- quick fixes (issue 19, item 6) --------------------------------------------------------
+
+@aio
+async def test_a_did_you_mean_is_offered_as_a_quick_fix(client: LanguageClient) -> None:
+    assert SERVER[0].code_action_provider is not None
+    text = WALKER.replace("fl = if angle(fl_hip) <", "fl = if angle(fl_hpi) <")
+    uri = await open_doc(client, text)
+    [diag] = [d for d in client.diagnostics[uri] if "did you mean 'fl_hip'" in d.message]
+    where = at(text, "fl_hpi", 2)
+    actions = await client.text_document_code_action_async(T.CodeActionParams(
+        text_document=doc_id(uri), range=T.Range(start=where, end=where),
+        context=T.CodeActionContext(diagnostics=[diag])))
+    assert actions is not None and len(actions) == 1
+    [fix] = actions
+    assert isinstance(fix, T.CodeAction) and fix.kind == T.CodeActionKind.QuickFix
+    assert fix.title == "Change 'fl_hpi' to 'fl_hip'" and list(fix.diagnostics) == [diag]
+    [edit] = fix.edit.changes[uri]
+    assert edit.new_text == "fl_hip" and edit.range.start == at(text, "fl_hpi")
+    assert edit.range.end == at(text, "fl_hpi", 6)
+    # Applied, the program checks: the fix was the one the message meant.
+    lines = text.split("\n")
+    row = lines[edit.range.start.line]
+    lines[edit.range.start.line] = (row[:edit.range.start.character] + edit.new_text
+                                    + row[edit.range.end.character:])
+    assert [d.message for d in analyse("\n".join(lines)).diagnostics] == []
+    # Nowhere near a did-you-mean: no action.
+    elsewhere = at(text, "creature walker")
+    none = await client.text_document_code_action_async(T.CodeActionParams(
+        text_document=doc_id(uri), range=T.Range(start=elsewhere, end=elsewhere),
+        context=T.CodeActionContext(diagnostics=[])))
+    assert not none
+
+
 # --- completion -----------------------------------------------------------------------------
 
 @aio

@@ -49,7 +49,7 @@ from gpdsl import __version__
 from gpdsl.syntax import ast as A
 from gpdsl.syntax.parser import parse
 from gpdsl.syntax.printer import WIDTH, format
-from gpdsl.lsp import completion, hover, navigation
+from gpdsl.lsp import completion, fixes, hover, navigation
 from gpdsl.lsp.analysis import Analysis, analyse
 from gpdsl.lsp.index import Symbol
 from gpdsl.lsp.protocol import GpdslProtocol, run
@@ -278,14 +278,16 @@ class GpdslServer(LanguageServer):
         state = self.docs.get(uri)
         if a is None or state is None:
             return
-        diagnostics = [
-            T.Diagnostic(
-                range=self.range(a.lines, d.span), message=d.message, source="gpdsl",
-                severity=T.DiagnosticSeverity.Error if d.severity == "error"
-                else T.DiagnosticSeverity.Warning, code=d.source)
-            for d in a.diagnostics]
+        diagnostics = [self.diagnostic(a, d) for d in a.diagnostics]
         self.text_document_publish_diagnostics(
             T.PublishDiagnosticsParams(uri=uri, diagnostics=diagnostics, version=state.version))
+
+    def diagnostic(self, a: Analysis, d: Any) -> T.Diagnostic:
+        """A diagnostic of the analysis as the client gets it."""
+        return T.Diagnostic(
+            range=self.range(a.lines, d.span), message=d.message, source="gpdsl",
+            severity=T.DiagnosticSeverity.Error if d.severity == "error"
+            else T.DiagnosticSeverity.Warning, code=d.source)
 
     def analysis(self, uri: str) -> Analysis | None:
         """The analysis of an open document's current text, made now if the text
@@ -440,6 +442,23 @@ def make_server() -> GpdslServer:
                 documentation=it.doc or None, sort_text=f"{n:04d}", filter_text=it.label,
                 text_edit=T.TextEdit(range=ls.range(a.lines, it.replace), new_text=it.insert))
             for n, it in enumerate(items)])
+
+    @server.feature(T.TEXT_DOCUMENT_CODE_ACTION,
+                    T.CodeActionOptions(code_action_kinds=[T.CodeActionKind.QuickFix]))
+    @_guarded([])
+    def on_code_action(ls: GpdslServer, params: T.CodeActionParams) -> list[T.CodeAction]:
+        uri = params.text_document.uri
+        a = ls.analysis(uri)
+        if a is None:
+            return []
+        start = ls.from_client(a.lines, params.range.start)
+        end = ls.from_client(a.lines, params.range.end)
+        return [T.CodeAction(
+            title=f.title, kind=T.CodeActionKind.QuickFix, is_preferred=True,
+            diagnostics=[ls.diagnostic(a, f.diagnostic)],
+            edit=T.WorkspaceEdit(changes={uri: [
+                T.TextEdit(range=ls.range(a.lines, f.span), new_text=f.text)]}))
+            for f in fixes.quick_fixes(a, Span(*start, *end))]
 
     @server.feature(T.TEXT_DOCUMENT_DOCUMENT_SYMBOL)
     @_guarded([])
