@@ -31,7 +31,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "parse", "load", "check", "format", "compile", "simplify", "evaluate", "evolve",
-    "play", "Player", "Run",
+    "play", "Player", "Run", "examples",
     "DslError", "DslSyntaxError", "DslTypeError", "DslWarning", "lint", "__version__",
 ]
 
@@ -43,6 +43,7 @@ _LAZY = {
     "evaluate": ("gpdsl.world.simulate", "evaluate"),
     "evolve": ("gpdsl.evolution.engine", "evolve"),
     "strategies": ("gpdsl.strategies", None),
+    "examples": ("gpdsl.examples", None),
     "play": ("gpdsl.notebook.player", "play"),
     "Player": ("gpdsl.notebook.player", "Player"),
     "Run": ("gpdsl.notebook.run", "Run"),

@@ -88,6 +88,36 @@ def test_an_installed_wheel_from_anywhere(wheel: Path, tmp_path: Path) -> None:
     assert "crank" in names.split(",")
 
 
+def test_an_installed_wheel_ships_the_examples_and_the_readmes_python_works(
+        wheel: Path, tmp_path: Path) -> None:
+    """Issue 19, item 7: gpdsl.examples and the README's Python blocks, from a
+    wheel installed away from any checkout (the tour notebook uses the same)."""
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for example in ("walker", "figure61", "crank", "quadruped"):
+        assert f"gpdsl/creatures/{example}.gp" in names
+    site = tmp_path / "site"
+    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps",
+                    "--target", str(site), str(wheel)], check=True, timeout=300,
+                   capture_output=True)
+    env = {**{k: v for k, v in os.environ.items() if k != "PYTHONPATH"},
+           "PYTHONPATH": str(site)}
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    blocks = [b.split("```", 1)[0] for b in readme.split("```python\n")[1:]]
+    uses = [b for b in blocks if "gpdsl.examples" in b]
+    assert len(uses) >= 3
+    away = tmp_path / "away"
+    away.mkdir()
+    probe = ("import gpdsl; print(gpdsl.__file__); "
+             "print(gpdsl.examples.load('walker').find('trot').name)")
+    for code in (probe, *uses):
+        proc = subprocess.run([sys.executable, "-c", code], cwd=away, env=env,
+                              capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, (code[:200], proc.stderr[-2000:])
+    first = subprocess.run([sys.executable, "-c", probe], cwd=away, env=env,
+                           capture_output=True, text=True, timeout=120).stdout.split()
+    assert Path(first[0]).resolve().is_relative_to(site.resolve()) and first[1] == "trot"
+
+
 def test_pygmentize_highlights_gpdsl_from_a_fresh_venv(wheel: Path, tmp_path: Path) -> None:
     """The ``pygments.lexers`` entry point works after a plain ``pip install``: a
     fresh venv with only the wheel and what importing the lexer needs (Pygments

@@ -20,7 +20,7 @@ PACKAGE = Path(gpdsl.__file__).parent
 #: Left to right. Equal ranks may import each other only inside one layer.
 RANK = {
     "errors": 0, "files": 0, "grammars": 0, "console": 1, "syntax": 2, "highlight": 2.5,
-    "types": 3, "lint": 4, "semantics": 4, "compiler": 5, "world": 6, "genome": 7,
+    "types": 3, "examples": 3.5, "lint": 4, "semantics": 4, "compiler": 5, "world": 6, "genome": 7,
     "evolution": 8, "show": 9, "experiment": 10, "strategies": 11, "notebook": 11, "lsp": 11,
     "cli": 12, "__main__": 12,
 }
