@@ -25,7 +25,7 @@ creature two {
     bone a (0.0, 0.0) -> (10.0, 0.0)
     bone b (10.0, 0.0) -> (20.0, 0.0)
     joint j a.end b.start
-    spring s a.mid b.mid
+    spring t a.mid b.mid
 }
 
 sequence hop for one every 0.2 {
@@ -33,7 +33,7 @@ sequence hop for one every 0.2 {
 }
 
 controller think for two {
-    s = angle(j) / 10.0
+    t = angle(j) / 10.0
 }
 """
 
@@ -151,3 +151,43 @@ def test_run_checks_the_physics_after_every_step_and_says_why(capsys) -> None:
     assert main(["run", adversarial, "--controller", "fell"]) == 0
     out, _ = capsys.readouterr()
     assert "exploded: no" in out and "invalid:" not in out
+
+
+def test_creature_plays_a_controller_on_another_body_of_its_shape(tmp_path: Path) -> None:
+    """Issue 19, item 12: --creature FILE:NAME (or a NAME of the same file) plays the
+    controller on another creature whose active components it fits: here the
+    walker with a back three times as heavy, where trot barely moves."""
+    walker = (Path(CREATURES) / "walker.gp").read_text()
+    body = walker[walker.index("creature walker {"):]
+    body = body[:body.index("\n}\n") + 3]
+    heavy = body.replace("creature walker {", "creature heavy {").replace(
+        "bone back (0.0, 32.0) -> (80.0, 32.0)", "bone back (0.0, 32.0) -> (80.0, 32.0) mass 3.0")
+    (tmp_path / "heavy.gp").write_text(heavy)
+    (tmp_path / "both.gp").write_text(walker + "\n" + heavy)
+    trot = f"{CREATURES}/walker.gp:trot"
+
+    def run(*args: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run([sys.executable, "-m", "gpdsl", "run", *args],
+                              capture_output=True, text=True, cwd=tmp_path, timeout=120)
+
+    import gpdsl
+
+    m = gpdsl.check(gpdsl.parse(heavy + "\n" + gpdsl.format(
+        gpdsl.check(gpdsl.load(f"{CREATURES}/walker.gp")).find("trot")).replace(
+        "for walker", "for heavy")))
+    want = gpdsl.evaluate(m.creature("heavy"), m.controllers[0]).fitness
+    for args in ((trot, "--creature", "heavy.gp:heavy"),
+                 ("both.gp:trot", "--creature", "heavy")):
+        done = run(*args)
+        assert done.returncode == 0, done.stderr
+        lines = done.stdout.splitlines()
+        assert lines[0] == "heavy / trot" and want < 200.0
+        assert lines[1].startswith(f"fitness: {want:,.1f} cm")
+    march = run(f"{CREATURES}/walker.gp:march", "--creature", "heavy.gp:heavy")
+    assert march.returncode == 0 and march.stdout.startswith("heavy / march")
+    worm = run(trot, "--creature", f"{ROOT}/benchmarks/creatures/worm.gp:worm")
+    assert worm.returncode == 1 and "Traceback" not in worm.stderr
+    assert "controller 'trot' does not fit creature 'worm': controller 'trot' gives no " \
+           "tree for angular spring 'a1'" in worm.stderr
+    missing = run(trot, "--creature", "heavy.gp:hevy")
+    assert missing.returncode == 1 and "did you mean 'heavy'?" in missing.stderr

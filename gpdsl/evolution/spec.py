@@ -170,9 +170,21 @@ def unknown(name: str, kind: str, candidates: Any, where: str, typed: str) -> Pa
 def resolve(spec: str, *, controller: str | None = None, creature: str | None = None
             ) -> Target:
     """The controller a SPEC names. ``controller`` (``--controller NAME``) names it
-    inside a FILE or a generation when the SPEC does not; ``creature``
-    (``--creature NAME``) picks among a FILE's controllers and must agree with the
-    controller's own creature. Raises a located :class:`~gpdsl.errors.DslError`."""
+    inside a FILE or a generation when the SPEC does not. ``creature``
+    (``--creature NAME``, or ``FILE:NAME`` for one in another file) picks among a
+    FILE's controllers, or plays the controller on another creature whose active
+    components it fits (a body of the same shape with other masses, lengths or
+    springs). Raises a located :class:`~gpdsl.errors.DslError`."""
+    if creature is not None and ":" in creature:
+        elsewhere = _foreign_creature(creature)
+        target = resolve(spec, controller=controller)
+        try:
+            return _played_on(target, elsewhere, creature)
+        except DslError as err:
+            decl = target.controller
+            raise DslError(f"{'sequence' if isinstance(decl, A.Sequence) else 'controller'} "
+                           f"'{decl.name}' does not fit creature '{elsewhere.name}': "
+                           f"{err.message}", creature, 0, 0) from None
     run = split_spec(spec)
     if run is not None:
         if controller is not None:
@@ -184,7 +196,8 @@ def resolve(spec: str, *, controller: str | None = None, creature: str | None = 
             run = RunSpec(run.rundir, run.generation, controller)
         module, body, decl, fitness = resolve_spec(run)
         if creature is not None and creature != body.name:
-            raise PathError(f"this run is for creature '{body.name}', not '{creature}'",
+            raise PathError(f"this run is for creature '{body.name}', not '{creature}'; "
+                            f"to play it on another body, give --creature FILE:{creature}",
                             spec)
         return Target(spec, module, body, decl, run.rundir, run, fitness)
     from gpdsl.syntax.parser import load
@@ -233,12 +246,58 @@ def resolve(spec: str, *, controller: str | None = None, creature: str | None = 
             raise unknown(name, "controller", module.controllers, path, typed)
         decl = found
     body = module.creature(decl.creature)
-    if creature is not None and decl.creature != creature:
-        raise DslError.at(f"{'sequence' if isinstance(decl, A.Sequence) else 'controller'} "
-                          f"'{decl.name}' is written for creature '{decl.creature}', not "
-                          f"'{creature}'", decl.pos, module.filename, module.source)
     assert body is not None  # the checker resolved the controller's creature
-    return Target(spec, module, body, decl, path)
+    target = Target(spec, module, body, decl, path)
+    if creature is not None and decl.creature != creature:
+        other = module.creature(creature)
+        assert other is not None  # looked up above
+        try:
+            return _played_on(target, other, creature)
+        except DslError as err:
+            raise DslError.at(
+                f"{'sequence' if isinstance(decl, A.Sequence) else 'controller'} "
+                f"'{decl.name}' is written for creature '{decl.creature}', not "
+                f"'{creature}', and does not fit it: {err.message}", decl.pos,
+                module.filename, module.source) from None
+    return target
+
+
+def _foreign_creature(typed: str) -> A.Creature:
+    """``FILE:NAME``'s creature (``--creature FILE:NAME``)."""
+    from gpdsl.syntax.parser import load
+    from gpdsl.types import check
+
+    path, _, name = typed.rpartition(":")
+    module = check(load(path))
+    found = module.creature(name)
+    if found is None:
+        raise unknown(name, "creature", module.creatures, path, f"--creature {typed}")
+    return found
+
+
+def _played_on(target: Target, other: A.Creature, typed: str) -> Target:
+    """``target``'s controller played on ``other``, a creature whose active
+    components it fits (a :class:`DslError` says why not)."""
+    import dataclasses
+
+    from gpdsl.types import check_controller
+
+    decl = target.controller
+    if isinstance(decl, A.Sequence):
+        table = A.OpTable.of(other)
+        if table != decl.table:
+            raise DslError(f"its op-codes would mean other commands on '{other.name}' (its "
+                           "active components differ, or come in another order)", typed, 0, 0)
+        moved: A.Controller | A.Sequence = A.Sequence(
+            decl.name, other.name, table, decl.codes, decl.every)
+    else:
+        moved = dataclasses.replace(decl, creature=other.name, leading=())
+    try:
+        check_controller(moved, other)
+    except DslError as err:
+        raise DslError(err.message, typed, 0, 0) from None
+    return Target(target.spec, A.Module((other, moved)), other, moved, target.path,
+                  target.run, None)
 
 
 def run_seconds(rundir: str) -> float | None:

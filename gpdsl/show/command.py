@@ -194,8 +194,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Simulate a controller on its creature and write PATH.html (a "
                     f"self-contained player) and PATH.gif. {SPEC_HELP}.")
     p.add_argument("spec", metavar="SPEC")
-    p.add_argument("--creature", metavar="NAME",
-                   help="the creature (default: the one the controller is written for)")
+    p.add_argument("--creature", metavar="NAME|FILE:NAME",
+                   help="the creature to play it on: the one it is written for (default), "
+                        "or another it fits (a NAME of FILE, or FILE:NAME of another file: "
+                        "a body of the same shape with other masses, lengths or springs)")
     p.add_argument("--controller", metavar="NAME",
                    help="a controller or sequence of FILE, or an individual of RUNDIR@GEN "
                         "(the same as SPEC:NAME)")

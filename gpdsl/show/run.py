@@ -36,8 +36,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("--controller", metavar="NAME",
                    help="a controller or sequence of FILE, or an individual of RUNDIR@GEN "
                         "(the same as SPEC:NAME)")
-    p.add_argument("--creature", metavar="NAME",
-                   help="the creature to play it on (default: the one it is written for)")
+    p.add_argument("--creature", metavar="NAME|FILE:NAME",
+                   help="the creature to play it on: the one it is written for (default), "
+                        "or another it fits (a NAME of FILE, or FILE:NAME of another file: "
+                        "a body of the same shape with other masses, lengths or springs)")
     p.add_argument("--seconds", type=seconds_arg, default=None, metavar="S",
                    help="simulated time (default: the run's, else the creature's duration, "
                         "10 s)")
