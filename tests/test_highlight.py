@@ -49,12 +49,12 @@ PROGRAMS = {p.name: p.read_text(encoding="utf-8") for p in EXAMPLES} | {
 #: The grammar's own keywords: the quoted words of gpdsl.lark.
 GRAMMAR_WORDS = sorted(set(re.findall(
     r'"([A-Za-z_][A-Za-z0-9_]*)"',
-    (ROOT / "gpdsl" / "grammars" / "gpdsl.lark").read_text(encoding="utf-8"))))
+    (ROOT / "grammars" / "gpdsl.lark").read_text(encoding="utf-8"))))
 
 #: ... and its operators and punctuation: every other quoted literal.
 GRAMMAR_SYMBOLS = sorted(set(re.findall(
     r'"([^"A-Za-z_ ]+)"',
-    (ROOT / "gpdsl" / "grammars" / "gpdsl.lark").read_text(encoding="utf-8"))))
+    (ROOT / "grammars" / "gpdsl.lark").read_text(encoding="utf-8"))))
 
 # --- the one mapping: token types and scopes to classes -----------------------------
 

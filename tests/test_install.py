@@ -67,6 +67,12 @@ def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_the_wheel_holds_every_package_and_the_grammar(wheel: Path) -> None:
     names = set(zipfile.ZipFile(wheel).namelist())
     assert "gpdsl/grammars/gpdsl.lark" in names
+    # grammars/gpdsl.lark is the source of truth; the package reaches it through
+    # a link, and the wheel holds the file itself, never a stale copy.
+    source = ROOT / "grammars" / "gpdsl.lark"
+    assert source.is_file() and not source.is_symlink()
+    assert (ROOT / "gpdsl" / "grammars" / "gpdsl.lark").resolve() == source
+    assert zipfile.ZipFile(wheel).read("gpdsl/grammars/gpdsl.lark") == source.read_bytes()
     assert "gpdsl/py.typed" in names
     for init in (ROOT / "gpdsl").rglob("__init__.py"):
         assert init.relative_to(ROOT).as_posix() in names, f"{init} is missing from the wheel"

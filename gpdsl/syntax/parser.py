@@ -1,7 +1,9 @@
 """Source text -> :class:`~gpdsl.syntax.ast.Module`.
 
-The grammar is ``gpdsl/grammars/gpdsl.lark``, package data of ``gpdsl.grammars``
-(so a checkout, an editable install and a wheel all find it the same way),
+The grammar is ``grammars/gpdsl.lark`` of the repository, package data of
+``gpdsl.grammars`` through the link ``gpdsl/grammars/gpdsl.lark`` (a wheel holds
+the file itself; a checkout, an editable install and a wheel all find it the
+same way),
 parsed LALR(1) with lark's contextual lexer. The parse tree
 becomes the AST through :class:`lark.Transformer_NonRecursive`, so nesting is
 limited by :data:`MAX_DEPTH`, not by Python's recursion limit. Every failure is
