@@ -198,7 +198,7 @@ def test_the_language_example_walks_as_quoted(tmp_path: Path, monkeypatch, capsy
     monkeypatch.chdir(tmp_path)
     (tmp_path / "inchworm.gp").write_text(_language_example())
     text = " ".join(_section("The language").split())
-    quoted = re.findall(r"`gpdsl run (inchworm\.gp:\w+)` (?:walks )?([\d,.]+) cm", text)
+    quoted = re.findall(r"`gpdsl run (inchworm\.gp:\w+)` (?:\w+ )?([\d,.]+) cm", text)
     assert len(quoted) == 2
     for spec, distance in quoted:
         assert main(["run", spec]) == 0
