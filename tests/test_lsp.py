@@ -248,11 +248,11 @@ async def test_an_open_controller_or_sequence_is_blamed_and_the_rest_checked(
          "active component needs exactly one"),
         "angular spring 'fl' takes a Num tree"]
     assert found[0].range == rng((51, 0), (51, 10))
-    assert found[2].range == rng((63, 9), (63, 13))  # true
+    assert found[2].range == rng((79, 9), (79, 13))  # true
     # the last declaration left open: one error, at the end of the file
     uri = await open_doc(client, WALKER[:WALKER.rstrip().rfind("}")])
     (d,) = client.diagnostics[uri]
-    assert d.message == "expected '}' to close controller 'pace' at the end of the file"
+    assert d.message == "expected '}' to close controller 'bound' at the end of the file"
 
 
 @aio
@@ -462,9 +462,9 @@ async def test_definition_and_references_across_creature_controller_and_sequence
         text_document=doc_id(uri), position=at(TWO, "fr_foot front_right"),
         context=T.ReferenceContext(include_declaration=True)))
     lines = [r.range.start.line for r in refs]
-    # its declaration, its tree in trot, its two commands in march and its tree
-    # in pace; not the bone of creature 'other' that has the same name
-    assert lines == [20, 35, 42, 43, 58]
+    # its declaration, its tree in trot, its two commands in march and its trees
+    # in pace and bound; not the bone of creature 'other' that has the same name
+    assert lines == [20, 35, 42, 43, 58, 73]
     assert all(r.range.end.character - r.range.start.character == 7 for r in refs)
     other = await client.text_document_references_async(T.ReferenceParams(
         text_document=doc_id(uri), position=at(TWO, "elevation(fr_foot)", 10),
@@ -474,7 +474,7 @@ async def test_definition_and_references_across_creature_controller_and_sequence
     creature = await client.text_document_references_async(T.ReferenceParams(
         text_document=doc_id(uri), position=at(TWO, "creature walker", 9),
         context=T.ReferenceContext(include_declaration=True)))
-    assert [r.range.start.line for r in creature] == [4, 28, 41, 51]
+    assert [r.range.start.line for r in creature] == [4, 28, 41, 51, 66]
 
 
 @aio
@@ -620,8 +620,9 @@ async def test_document_symbols_are_a_tree(client: LanguageClient) -> None:
         T.DocumentSymbolParams(text_document=doc_id(uri)))
     assert [(s.name, s.kind) for s in found] == [
         ("walker", T.SymbolKind.Struct), ("trot", T.SymbolKind.Function),
-        ("march", T.SymbolKind.Array), ("pace", T.SymbolKind.Function)]
-    walker, trot, _, _ = found
+        ("march", T.SymbolKind.Array), ("pace", T.SymbolKind.Function),
+        ("bound", T.SymbolKind.Function)]
+    walker, trot, *_ = found
     assert [c.name for c in walker.children][:6] == [
         "back", "front_left", "front_right", "back_left", "back_right", "fl_hip"]
     assert len(walker.children) == 17

@@ -574,7 +574,7 @@ def test_a_missing_brace_at_the_end_names_the_open_declaration() -> None:
     text = WALKER_SOURCE.rstrip().removesuffix("}")
     with pytest.raises(DslError) as info:
         gpdsl.parse(text, "walker.gp")
-    assert info.value.message == "expected '}' to close controller 'pace' at the end of the file"
+    assert info.value.message == "expected '}' to close controller 'bound' at the end of the file"
     march = WALKER_SOURCE[:WALKER_SOURCE.index("# The trot again, timed by the clock")]
     with pytest.raises(DslError) as info:
         gpdsl.parse(march.rstrip().removesuffix("}"), "walker.gp")

@@ -182,7 +182,7 @@ def test_file_colon_name_names_the_controller(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(("argv", "message"), [
     (["--controller", "nope"], "no controller 'nope'"),
-    ([], "3 controllers to choose from ('trot', 'march', 'pace')"),
+    ([], "4 controllers to choose from ('trot', 'march', 'pace', 'bound')"),
     (["--controller", "trot", "--creature", "ghost"], "no creature 'ghost'"),
     (["--controller", "trot", "--no-html", "--no-gif"], "leave nothing to write"),
     (["--controller", "trot", "--out", "/nonexistent-dir/x"], "no such directory"),
