@@ -76,7 +76,7 @@ def test_the_account_says_what_the_hand_written_gaits_do() -> None:
     assert all(abs(v - 3.3) < 0.1 for v in account.changes_per_second.values())
     assert account.airborne == 0.0 and set(account.at_limit) == {
         "fl_knee", "fr_knee", "bl_knee", "br_knee"}
-    assert all(share > 0.3 for share in account.at_limit.values())
+    assert all(share > 0.1 for share in account.at_limit.values())
     # A controller that never grips: the account says its claws never held.
     body = example("walker").creature("walker")
     trees = "".join(f"    {p.name} = {'false' if p.kind == 'claw' else '2.0'}\n"
@@ -102,7 +102,8 @@ def test_run_trace_writes_lines_jsonl_and_csv(tmp_path: Path) -> None:
     lines = out.stdout.splitlines()
     assert lines[:len(played.ticks)] == [t.line() for t in played.ticks]
     assert lines[len(played.ticks)] == "walker / trot"
-    assert "claws held: fl_foot 48%" in out.stdout
+    assert "claws held (share of the time): fl_foot 45%, fr_foot 52%" in out.stdout
+    assert "airborne (no bone on the floor): 0% of the time" in out.stdout
     assert _gpdsl("run", spec, "--trace", "t.jsonl", cwd=tmp_path).returncode == 0
     records = [json.loads(x) for x in (tmp_path / "t.jsonl").read_text().splitlines()]
     assert records == [json.loads(json.dumps(t.to_json())) for t in played.ticks]
@@ -116,3 +117,15 @@ def test_run_trace_writes_lines_jsonl_and_csv(tmp_path: Path) -> None:
     bad = _gpdsl("run", spec, "--trace", "t.txt", cwd=tmp_path)
     assert bad.returncode == 1 and "name a .jsonl or .csv file" in bad.stderr
     assert "Traceback" not in bad.stderr and not (tmp_path / "t.txt").exists()
+
+
+def test_a_flight_between_two_ticks_counts_as_airborne() -> None:
+    """The README's inchworm vaults over its front foot between its 0.2 s ticks:
+    at no tick is it in the air, but for about a fifth of its time it is."""
+    from tests.test_readme import _language_example
+
+    m = gpdsl.check(gpdsl.parse(_language_example()))
+    played = trace(m.creature("inchworm"), m.find("vault"))
+    assert not any(t.airborne for t in played.ticks)
+    assert 0.15 < played.account().airborne < 0.35
+    assert len(played.frames) == 601  # 60 a second, from 0 s to 10 s

@@ -17,13 +17,17 @@ for bit), and records at every control tick:
 * ``com``: the centre of mass (cm) at the tick.
 
 :class:`Account` sums a trace up in the few numbers that usually point at the
-fault: per claw the share of ticks it held, per component its state changes
-per second, the share of ticks with no bone on the floor, and per joint with a
-``limit`` the share of ticks it sat at one end of it.
+fault: per claw the share of the time it held, per component its state changes
+per second (from the ticks, where states change), the share of the time with no
+bone on the floor, and per joint with a ``limit`` the share of the time it sat at
+one end of it. The shares are read from the evaluation's frames, 60 a simulated
+second, so a flight between two ticks counts (the README's inchworm vaults: 23%
+of its time in the air, none of it at a tick).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -93,17 +97,23 @@ class Trace:
     components: tuple[str, ...] = ()
     claws: tuple[str, ...] = ()
     limited: tuple[str, ...] = ()
+    #: The world 60 times a simulated second, between ticks too: (claws holding,
+    #: no bone on the floor, joints at a limit). A vault's flight falls between
+    #: two ticks; the shares of the account are of this time, not of the ticks.
+    frames: list[tuple[frozenset[str], bool, frozenset[str]]] = field(default_factory=list)
 
     def account(self) -> Account:
-        n = max(len(self.ticks), 1)
-        held = {c: sum(c in t.held for t in self.ticks) / n for c in self.claws}
+        seen = self.frames or [(frozenset(t.held), t.airborne, frozenset(t.at_limit))
+                               for t in self.ticks]
+        n = max(len(seen), 1)
+        held = {c: sum(c in h for h, _, _ in seen) / n for c in self.claws}
         changes: dict[str, float] = {}
         seconds = self.result.seconds
         for c in self.components:
             flips = sum(a.states[c] != b.states[c] for a, b in zip(self.ticks, self.ticks[1:]))
             changes[c] = flips / seconds if seconds > 0 else 0.0
-        airborne = sum(t.airborne for t in self.ticks) / n
-        limits = {j: sum(j in t.at_limit for t in self.ticks) / n for j in self.limited}
+        airborne = sum(air for _, air, _ in seen) / n
+        limits = {j: sum(j in at for _, _, at in seen) / n for j in self.limited}
         return Account(held, changes, airborne, limits)
 
     def csv_rows(self) -> list[list[str]]:
@@ -136,13 +146,13 @@ class Account:
     def lines(self) -> list[str]:
         out = []
         if self.held:
-            out.append("claws held: " + ", ".join(
+            out.append("claws held (share of the time): " + ", ".join(
                 f"{c} {share:.0%}" for c, share in self.held.items()))
         out.append("state changes per second: " + ", ".join(
             f"{c} {v:.1f}" for c, v in self.changes_per_second.items()))
-        out.append(f"airborne (no bone on the floor): {self.airborne:.0%} of the ticks")
+        out.append(f"airborne (no bone on the floor): {self.airborne:.0%} of the time")
         if self.at_limit:
-            out.append("joints at a limit: " + ", ".join(
+            out.append("joints at a limit (share of the time): " + ", ".join(
                 f"{j} {share:.0%}" for j, share in self.at_limit.items()))
         return out
 
@@ -211,8 +221,22 @@ def trace(creature: A.Creature, controller: A.Controller | A.Sequence,
             i * dt, {c: A.STATES[a.kind][a.state] for c, a in zip(components, acts)},
             held, sensors, played, (x / m, y / m), airborne, tuple(at)))
 
-    out.result = simulate(world, controller, compiled=compiled, seconds=seconds,
-                          strict=strict, on_tick=tick)
+    # The trajectory only reads the world: the result is the same without it.
+    played = simulate(world, controller, compiled=compiled, seconds=seconds,
+                      strict=strict, on_tick=tick, trajectory=True)
+    assert played.trajectory is not None
+    names = [c["name"] for c in played.trajectory["components"]]
+    joints = [(name, world.joints[world.joint_index[name]], lohi)
+              for name, _, _, lohi in limited]
+    for f in played.trajectory["frames"]:
+        poses = f["bones"]
+        air = all(y - abs(ex * math.sin(a) + ey * math.cos(a)) - r > TOUCH
+                  for (_, y, a), (_, (ex, ey), r, _) in zip(poses, bones))
+        at = frozenset(name for name, j, (lo, hi) in joints
+                       if not lo + AT_LIMIT < math.degrees(poses[j.b][2] - poses[j.a][2])
+                       < hi - AT_LIMIT)
+        out.frames.append((frozenset(names[i] for i in f["held"]), air, at))
+    out.result = dataclasses.replace(played, trajectory=None)
     if out.result.exploded:
         # Ticks after the last check that passed show a world already broken.
         out.ticks = [t for t in out.ticks if t.t <= out.result.seconds]
