@@ -93,7 +93,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
             records += [_record(w, "warning") for w in found_warnings]
             continue
         for e in errors:
-            report(e) if not e.others else report(_alone(e))
+            report(_alone(e))
         for w in found_warnings:
             text = w.render()
             if color:  # as report() paints errors, in yellow

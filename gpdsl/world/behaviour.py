@@ -25,7 +25,7 @@ import math
 
 from gpdsl.world.build import World
 
-__all__ = ["Behaviour", "MEASURES", "RANGES", "TOUCH"]
+__all__ = ["Behaviour", "MEASURES", "RANGES", "TOUCH", "touches"]
 
 #: The measures' names, in the order of :attr:`EvalResult.measures`.
 MEASURES: tuple[str, ...] = ("height", "contact")
@@ -35,6 +35,15 @@ MEASURES: tuple[str, ...] = ("height", "contact")
 RANGES: tuple[tuple[float, float], ...] = ((0.0, 2.5), (0.0, 1.0))
 #: A bone touches the floor when its lowest point is this close to it (cm).
 TOUCH = 1.0
+
+
+def touches(y: float, angle: float, end: tuple[float, float], radius: float) -> bool:
+    """True if a bone whose body sits at height ``y``, turned by ``angle`` from as
+    drawn, with its axis ending at ``end`` (body-local) and of ``radius``, has
+    its lowest point (the lower end of its axis, less its radius) within
+    :data:`TOUCH` of the floor."""
+    ex, ey = end
+    return y - abs(ex * math.sin(angle) + ey * math.cos(angle)) - radius <= TOUCH
 
 
 class Behaviour:
@@ -54,12 +63,10 @@ class Behaviour:
     def record(self) -> None:
         y = 0.0
         touching = 0
-        for body, m, (ex, ey), r in self._bones:
+        for body, m, end, r in self._bones:
             py = body.position.y
-            angle = body.angle
             y += m * py
-            # The lowest point of the capsule: the lower end of its axis, less its radius.
-            if py - abs(ex * math.sin(angle) + ey * math.cos(angle)) - r <= TOUCH:
+            if touches(py, body.angle, end, r):
                 touching += 1
         self._height += y / self._mass
         self._contact += touching / len(self._bones)

@@ -35,7 +35,7 @@ from typing import Any
 from gpdsl.syntax import ast as A
 from gpdsl.types import check_controller
 from gpdsl.world.actuators import ClawActuator
-from gpdsl.world.behaviour import TOUCH
+from gpdsl.world.behaviour import touches
 from gpdsl.world.build import build
 from gpdsl.world.sensors import SensorKey, reader
 from gpdsl.world.simulate import EvalResult, simulate
@@ -103,8 +103,7 @@ class Trace:
     frames: list[tuple[frozenset[str], bool, frozenset[str]]] = field(default_factory=list)
 
     def account(self) -> Account:
-        seen = self.frames or [(frozenset(t.held), t.airborne, frozenset(t.at_limit))
-                               for t in self.ticks]
+        seen = self.frames
         n = max(len(seen), 1)
         held = {c: sum(c in h for h, _, _ in seen) / n for c in self.claws}
         changes: dict[str, float] = {}
@@ -157,6 +156,15 @@ class Account:
         return out
 
 
+def _at_limit(radians: float, limit: tuple[float, float]) -> bool:
+    """True if a joint ``radians`` from its drawn angle sits within
+    :data:`AT_LIMIT` of an end of its ``limit`` (degrees relative to the drawn
+    angle, as the RotaryLimitJoint's are)."""
+    lo, hi = limit
+    rel = math.degrees(radians)
+    return rel <= lo + AT_LIMIT or rel >= hi - AT_LIMIT
+
+
 def trace(creature: A.Creature, controller: A.Controller | A.Sequence,
           seconds: float | None = None, *, strict: bool = False) -> Trace:
     """Play ``controller`` on ``creature`` as :func:`gpdsl.evaluate` does and
@@ -200,19 +208,15 @@ def trace(creature: A.Creature, controller: A.Controller | A.Sequence,
             return
         m = x = y = 0.0
         airborne = True
-        for body, (ex, ey), r, bm in bones:
+        for body, end, r, bm in bones:
             p = body.position
             x += bm * p.x
             y += bm * p.y
             m += bm
-            if p.y - abs(ex * math.sin(body.angle) + ey * math.cos(body.angle)) - r <= TOUCH:
+            if touches(p.y, body.angle, end, r):
                 airborne = False
-        at = []
-        for name, a, b, (lo, hi) in limited:
-            # Limits are relative to the drawn angle, as the RotaryLimitJoint's are.
-            rel = math.degrees(b.angle - a.angle)
-            if rel <= lo + AT_LIMIT or rel >= hi - AT_LIMIT:
-                at.append(name)
+        at = [name for name, a, b, limit in limited
+              if _at_limit(b.angle - a.angle, limit)]
         played = None
         if table is not None and op is not None:
             played = table.name(controller.codes[op])  # type: ignore[union-attr]
@@ -230,11 +234,10 @@ def trace(creature: A.Creature, controller: A.Controller | A.Sequence,
               for name, _, _, lohi in limited]
     for f in played.trajectory["frames"]:
         poses = f["bones"]
-        air = all(y - abs(ex * math.sin(a) + ey * math.cos(a)) - r > TOUCH
-                  for (_, y, a), (_, (ex, ey), r, _) in zip(poses, bones))
-        at = frozenset(name for name, j, (lo, hi) in joints
-                       if not lo + AT_LIMIT < math.degrees(poses[j.b][2] - poses[j.a][2])
-                       < hi - AT_LIMIT)
+        air = not any(touches(y, a, end, r)
+                      for (_, y, a), (_, end, r, _) in zip(poses, bones))
+        at = frozenset(name for name, j, limit in joints
+                       if _at_limit(poses[j.b][2] - poses[j.a][2], limit))
         out.frames.append((frozenset(names[i] for i in f["held"]), air, at))
     out.result = dataclasses.replace(played, trajectory=None)
     if out.result.exploded:
