@@ -227,9 +227,9 @@ def test_time_is_highlighted_as_a_reserved_word() -> None:
 def test_the_readme_clock_example_is_walker_gp_pace_and_walks_as_quoted() -> None:
     import re
 
-    readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    section = readme[readme.index("### The clock\n"):readme.index("\n## Command line\n")]
-    text = " ".join(section.split())
+    from tests.docs_support import section as doc_section
+
+    text = " ".join(doc_section("The clock").split())
     walker = gpdsl.load(str(WALKER))
     body = walker.creature("walker")
     pace = next(c for c in walker.controllers if c.name == "pace")
@@ -237,7 +237,8 @@ def test_the_readme_clock_example_is_walker_gp_pace_and_walks_as_quoted() -> Non
     # "the trot above with let behind = ... (and every 0.1)": the README's trot
     # with that let is pace, tick for tick
     (let_line,) = re.findall(r"`(let behind = [^`]*)`", text)
-    lets = readme[readme.index("**Shared subexpressions.**"):]
+    language = doc_section("The language")
+    lets = language[language.index("**Shared subexpressions.**"):]
     block = lets.split("```gp\n")[1].split("```")[0]
     old_let = re.search(r"let behind = [^\n]*", block)
     assert old_let is not None

@@ -9,7 +9,6 @@ be one that cannot move.
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import pytest
@@ -18,6 +17,7 @@ import gpdsl
 from gpdsl.lint import warnings
 from gpdsl.syntax import ast as A
 from gpdsl.world.audit import audit_result
+from tests.docs_support import all_blocks
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -25,11 +25,11 @@ ROOT = Path(__file__).resolve().parent.parent
 def _programs() -> list[tuple[str, A.Module]]:
     out = [(p.relative_to(ROOT).as_posix(), gpdsl.check(gpdsl.load(str(p))))
            for p in sorted((ROOT / "creatures").glob("*.gp"))]
-    readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    for i, block in enumerate(re.findall(r"```gp\n(.*?)```", readme, flags=re.S)):
-        module = gpdsl.check(gpdsl.parse(block, filename=f"README.md gp block {i + 1}"))
+    # The tutorial's creatures do not all move: it is about why (tests/test_tutorial.py).
+    for where, block in all_blocks("gp", skip=("docs/tutorial.md",)):
+        module = gpdsl.check(gpdsl.parse(block, filename=where))
         if module.creatures:
-            out.append((f"README.md gp block {i + 1}", module))
+            out.append((where, module))
     return out
 
 
@@ -37,8 +37,9 @@ PROGRAMS = _programs()
 CASES = [(where, c.name) for where, m in PROGRAMS for c in m.creatures]
 
 
-def test_the_readme_shows_a_creature() -> None:
+def test_the_readme_and_the_docs_show_creatures() -> None:
     assert any(where.startswith("README") for where, _ in CASES)
+    assert any(where.startswith("docs/") for where, _ in CASES)
 
 
 @pytest.mark.parametrize(("where", "name"), CASES)

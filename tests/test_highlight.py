@@ -35,16 +35,14 @@ from gpdsl.highlight.textmate import grammar_json
 from gpdsl.strategies import controllers, creatures, sequences
 from gpdsl.syntax.prescan import KEYWORDS, MATH_FUNCTIONS
 from tests.conftest import examples
+from tests.docs_support import all_blocks
 
 ROOT = Path(__file__).resolve().parent.parent
 GRAMMAR = ROOT / "editors" / "gpdsl.tmLanguage.json"
 TEXTMATE = ROOT / "tests" / "textmate"
 EXAMPLES = sorted((ROOT / "creatures").glob("*.gp"))
-README_BLOCKS = re.findall(r"```gp\n(.*?)```", (ROOT / "README.md").read_text(encoding="utf-8"),
-                           flags=re.S)
-#: Every program the repository shows: the example files and the README's blocks.
-PROGRAMS = {p.name: p.read_text(encoding="utf-8") for p in EXAMPLES} | {
-    f"README.md gp block {i + 1}": text for i, text in enumerate(README_BLOCKS)}
+#: Every program the repository shows: the example files and the docs' blocks.
+PROGRAMS = {p.name: p.read_text(encoding="utf-8") for p in EXAMPLES} | dict(all_blocks("gp"))
 
 #: The grammar's own keywords: the quoted words of gpdsl.lark.
 GRAMMAR_WORDS = sorted(set(re.findall(

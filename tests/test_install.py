@@ -107,8 +107,9 @@ def test_an_installed_wheel_ships_the_examples_and_the_readmes_python_works(
                    capture_output=True)
     env = {**{k: v for k, v in os.environ.items() if k != "PYTHONPATH"},
            "PYTHONPATH": str(site)}
-    readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    blocks = [b.split("```", 1)[0] for b in readme.split("```python\n")[1:]]
+    from tests.docs_support import all_blocks
+
+    blocks = [block for _, block in all_blocks("python")]
     uses = [b for b in blocks if "gpdsl.examples" in b]
     assert len(uses) >= 3
     away = tmp_path / "away"

@@ -122,7 +122,7 @@ def test_run_trace_writes_lines_jsonl_and_csv(tmp_path: Path) -> None:
 def test_a_flight_between_two_ticks_counts_as_airborne() -> None:
     """The README's inchworm vaults over its front foot between its 0.2 s ticks:
     at no tick is it in the air, but for about a fifth of its time it is."""
-    from tests.test_readme import _language_example
+    from tests.test_docs import _language_example
 
     m = gpdsl.check(gpdsl.parse(_language_example()))
     played = trace(m.creature("inchworm"), m.find("vault"))

@@ -101,7 +101,7 @@ class GpdslLexer(RegexLexer):
     """gpdsl: creatures, tree controllers and sequences of commands."""
 
     name = "gpdsl"
-    aliases = ["gpdsl"]
+    aliases = ["gpdsl", "gp"]
     filenames = ["*.gp"]
     mimetypes = ["text/x-gpdsl"]
 
