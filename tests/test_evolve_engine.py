@@ -55,8 +55,10 @@ def test_run_directory_has_every_file_of_the_layout(tree_run: Path) -> None:
     run = json.loads((tree_run / "run.json").read_text())
     assert run["format"] == "gpdsl-run/1" and run["creature"] == "walker"
     assert run["genome"] == "tree" and run["seed_controllers"] == ["trot"]
-    assert Options.from_json(run["options"]) == Options(
+    assert Options.from_json(run["options"], "tree") == Options(
         population=12, generations=5, seed=3).for_genome("tree")
+    # what a tree run never reads is not recorded (issue 19, item 12)
+    assert "max_length" not in run["options"] and "init_length" not in run["options"]
     assert run["options"]["every"] == default_every("tree")
     assert run["options"]["evolve_every"] is GENOME_DEFAULTS["tree"]["evolve_every"]
     assert (tree_run / "source.gp").read_text() == WALKER2

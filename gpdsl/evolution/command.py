@@ -271,6 +271,7 @@ def _check_resume(args: argparse.Namespace, parser: argparse.ArgumentParser
     must make sense and whose directory must be writable (an OSError otherwise,
     which :func:`_cmd_evolve` says in one line). Returns its run.json."""
     from gpdsl.evolution import rundir as R
+    from gpdsl.evolution.options import UNUSED
 
     root = Path(args.resume)
     run = R.read_run(root)
@@ -279,6 +280,8 @@ def _check_resume(args: argparse.Namespace, parser: argparse.ArgumentParser
     for key, value in _given(args).items():
         if key == "generations":
             continue
+        if key not in run["options"] and key in UNUSED.get(run["genome"], ()):
+            parser.error(f"{OPTION_FLAGS[key]} does not apply to a {run['genome']} run")
         if run["options"].get(key) != value:
             parser.error(f"{OPTION_FLAGS[key]} {value} differs from the run's "
                          f"{run['options'].get(key)!r}; a resumed run keeps its options")
@@ -481,7 +484,7 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
     if args.workers is not None and args.executor not in (None, "process"):
         parser.error("--workers sizes the process pool; a Dask cluster has its own workers")
     from gpdsl.evolution.engine import default_out, evolve, resume
-    from gpdsl.evolution.options import Options
+    from gpdsl.evolution.options import UNUSED, Options
 
     progress = not args.quiet
     if args.repair and args.resume is None:
@@ -538,6 +541,13 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
         options = Options(**given)
     except ValueError as err:
         parser.error(_flags(err))
+    # --chapter brings tree options along; only what the user typed is noted.
+    typed = [OPTION_FLAGS[k] for k in given
+             if k in UNUSED[genome] and getattr(args, k, None) is not None]
+    if typed:
+        one = len(typed) == 1
+        _say(args, f"note: {', '.join(typed)} {'does' if one else 'do'} not apply to a "
+                   f"{genome} run and {'is' if one else 'are'} not recorded in its run.json")
     seeds = _seeds(program, args.seed_controllers, creature)
     # Every mistake in the program, its seeds and --out is found before the
     # directory is named as being written.

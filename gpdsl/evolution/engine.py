@@ -273,7 +273,7 @@ def _create(out: Path, setup: _Setup, options: Options) -> L.RunLock:
         os.chmod(tmp, R.DIR_MODE)
         run = {"format": R.FORMAT, "gpdsl": __version__, "source": setup.source_name,
                "creature": setup.creature.name, "genome": setup.genome,
-               "options": options.to_json(),
+               "options": options.to_json(setup.genome),
                "seed_controllers": [s.name for s in setup.seeds]}
         (tmp / "population").mkdir()
         (tmp / "lineage").mkdir()
@@ -769,7 +769,7 @@ def _resume(root: Path, generations: int | None, workers: int | None,
             on_generation: OnGeneration | None) -> RunResult:
     run = R.read_run(root)
     try:
-        started = Options.from_json(run["options"])
+        started = Options.from_json(run["options"], run["genome"])
     except (TypeError, ValueError) as err:
         raise R.RunError(f"bad options: {err}", str(root / "run.json"), 0, 0) from None
     opts = started
@@ -829,7 +829,8 @@ def _resume(root: Path, generations: int | None, workers: int | None,
         # Checked; from here on the run directory is written.
         L.clean_stale_folders(root)
         if opts.generations != started.generations:
-            run["options"] = opts.to_json()
+            # Only the count changes: a run.json of an older gpdsl keeps its keys.
+            run["options"] = {**run["options"], "generations": opts.generations}
             R.write_text(root / "run.json", R.dumps(run) + "\n")
             state._inputs = M.build(root, -1)
         R.clean_stale(root, done)

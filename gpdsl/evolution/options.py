@@ -99,6 +99,17 @@ GENOME_DEFAULTS: dict[str, dict[str, Any]] = {
 }
 
 
+#: The options a run of each genome never reads. Its ``run.json`` leaves them
+#: out, so what it records is what decided it: a sequence run has no tree
+#: depths, a tree run no sequence lengths.
+UNUSED: dict[str, frozenset[str]] = {
+    "tree": frozenset({"max_length", "init_length"}),
+    "sequence": frozenset({"p_mut", "max_depth", "max_size", "init_min_depth",
+                           "init_max_depth", "root_crossover", "shared_cuts",
+                           "internal_cuts", "across_components", "clock", "lets"}),
+}
+
+
 def default_every(genome: str) -> float:
     """The control period a run of ``genome`` gets when ``every`` is not given."""
     return DEFAULT_EVERY[genome]
@@ -260,16 +271,26 @@ class Options:
         return Cuts(self.root_crossover, self.shared_cuts, self.internal_cuts,
                     self.across_components)
 
-    def to_json(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
+    def to_json(self, genome: str | None = None) -> dict[str, Any]:
+        """Every option, or for a run of ``genome`` the ones it reads (what its
+        ``run.json`` records)."""
+        data = dataclasses.asdict(self)
+        if genome is not None:
+            data = {k: v for k, v in data.items() if k not in UNUSED[genome]}
+        return data
 
     @classmethod
-    def from_json(cls, data: Any) -> Options:
+    def from_json(cls, data: Any, genome: str | None = None) -> Options:
         """Options from ``run.json``; unknown or missing keys are a ValueError (a
-        run written by another gpdsl version must not be half understood)."""
+        run written by another gpdsl version must not be half understood). For
+        a run of ``genome``, the options it never reads may be missing (gpdsl
+        0.1's run.json recorded them all): they get their defaults."""
         if not isinstance(data, dict):
             raise ValueError("options must be a JSON object")
         names = {f.name for f in dataclasses.fields(cls)}
+        if genome is not None:
+            unused = dataclasses.asdict(cls().for_genome(genome))
+            data = {**{k: unused[k] for k in UNUSED[genome] if k not in data}, **data}
         # Written before the variation options existed: the chapter's behaviour.
         data = {**{k: v for k, v in CHAPTER.items() if k not in data}, **data}
         unknown = sorted(set(data) - names)

@@ -75,7 +75,7 @@ def _repair(root: Path, workers: int | None, executor: str | cf.Executor | None,
 
     run = R.read_run(root)
     try:
-        options = Options.from_json(run["options"])
+        options = Options.from_json(run["options"], run["genome"])
     except (TypeError, ValueError) as err:
         raise R.RunError(f"bad options: {err}", str(root / "run.json"), 0, 0) from None
     try:

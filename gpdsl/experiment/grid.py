@@ -71,12 +71,13 @@ def check_fits(spec: RunSpec) -> None:
         raise ExperimentError("exists and is not a gpdsl run directory; remove it or give "
                               "the experiment another --out", str(d))
     run = R.read_run(d)
-    want = spec.config.options_for(spec.seed).to_json()
+    genome = spec.config.genome
+    want = spec.config.options_for(spec.seed).to_json(genome)
     have = dict(run["options"])
     from gpdsl.evolution.options import Options
 
     try:
-        have = Options.from_json(have).to_json()
+        have = Options.from_json(have, run.get("genome")).to_json(genome)
     except (TypeError, ValueError):
         pass
     differ = [k for k in want if k != "generations" and have.get(k) != want[k]]
@@ -202,7 +203,8 @@ def _describe(exp: Experiment) -> dict[str, Any]:
             "baselines": list(exp.baselines),
             "configs": [{"name": c.name, "genome": c.genome,
                          "seed_controllers": list(c.seed_controllers),
-                         "options": c.options_for(0).to_json()} for c in exp.configs]}
+                         "options": c.options_for(0).to_json(c.genome)}
+                        for c in exp.configs]}
 
 
 def run_grid(exp: Experiment, *, workers: int | None = None,

@@ -200,7 +200,7 @@ def summarize(exp: Experiment, *, audit: bool = True) -> dict[str, Any]:
     return {"format": FORMAT, "experiment": exp.name,
             "seeds": list(exp.seeds), "creatures": [c.name for c in exp.creatures],
             "configs": [{"name": c.name, "genome": c.genome,
-                         "options": c.options_for(0).to_json() | {"seed": None},
+                         "options": c.options_for(0).to_json(c.genome) | {"seed": None},
                          "seed_controllers": list(c.seed_controllers)}
                         for c in exp.configs],
             "thresholds": exp.thresholds, "runs": len(specs),
