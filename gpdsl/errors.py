@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 __all__ = ["DslError", "DslSyntaxError", "DslTypeError", "DslWarning", "Pos", "source_lines"]
 
@@ -130,13 +131,17 @@ class DslError(Exception):
 
     @classmethod
     def at(
-        cls, message: str, pos: Pos | None, filename: str, text: str | None
-    ) -> DslError:
+        cls: type[_E], message: str, pos: Pos | None, filename: str, text: str | None
+    ) -> _E:
         """Build an error at ``pos`` in ``text`` (the whole source of ``filename``)."""
         line, column, source_line = _locate(pos, text)
         err = cls(message, filename, line, column, source_line)
         err.end_line, err.end_column = _end(pos, line)
         return err
+
+
+#: ``DslTypeError.at(...)`` is a DslTypeError: :meth:`DslError.at` builds its own class.
+_E = TypeVar("_E", bound=DslError)
 
 
 class DslSyntaxError(DslError):

@@ -18,8 +18,9 @@ from __future__ import annotations
 import difflib
 import math
 from collections.abc import Iterable
+from typing import Union
 
-from gpdsl.errors import DslTypeError, Pos
+from gpdsl.errors import DslError, DslTypeError, Pos
 from gpdsl.syntax import ast as A
 from gpdsl.syntax.ast import Type
 
@@ -42,7 +43,7 @@ class _Errors:
     def __init__(self, module: A.Module | None) -> None:
         self.filename = module.filename if module else "<string>"
         self.text = module.source if module else None
-        self.found: list[DslTypeError] = []
+        self.found: list[DslError] = []
 
     def add(self, message: str, *where: Pos | None) -> None:
         pos = next((p for p in where if p is not None), None)
@@ -61,6 +62,10 @@ def _unknown(name: str, candidates: Iterable[str]) -> str:
     """``unknown name 'x'``, with the closest name of the kind wanted, if any."""
     close = difflib.get_close_matches(name, list(candidates), n=1)
     return f"unknown name '{name}'" + (f"; did you mean '{close[0]}'?" if close else "")
+
+
+#: The parts that have a name (every part but a setting).
+_Named = Union[A.Bone, A.Joint, A.Spring, A.Claw, A.AngularSpring, A.Motor]
 
 
 def _kind_name(part: object) -> str:
@@ -103,34 +108,34 @@ def _check_creature(c: A.Creature, err: _Errors) -> None:
     if not bones:
         err.add(f"creature '{c.name}' has no bones; expected at least one 'bone'", c.pos)
 
-    def bone_of(ref: A.Point, owner: object) -> A.Bone | None:
+    def bone_of(ref: A.Point, owner: _Named) -> A.Bone | None:
         found = names.get(ref.bone)
         if isinstance(found, A.Bone):
             return found
         what = f"the {_kind_name(found)} '{ref.bone}'" if found is not None else \
             _unknown(ref.bone, bones)
-        err.add(f"{_kind_name(owner)} '{owner.name}' needs a bone point, found {what}",  # type: ignore[attr-defined]
-                ref.pos, owner.pos)  # type: ignore[attr-defined]
+        err.add(f"{_kind_name(owner)} '{owner.name}' needs a bone point, found {what}",
+                ref.pos, owner.pos)
         return None
 
-    def joint_of(name: str, owner: object) -> A.Joint | None:
+    def joint_of(name: str, owner: _Named) -> A.Joint | None:
         found = names.get(name)
         if isinstance(found, A.Joint):
             return found
         what = f"the {_kind_name(found)} '{name}'" if found is not None else \
             _unknown(name, [p.name for p in c.body if isinstance(p, A.Joint)])
-        err.add(f"{_kind_name(owner)} '{owner.name}' needs a joint, found {what}",  # type: ignore[attr-defined]
-                owner.pos)  # type: ignore[attr-defined]
+        err.add(f"{_kind_name(owner)} '{owner.name}' needs a joint, found {what}",
+                owner.pos)
         return None
 
-    def nonneg(owner: object, key: str, value: float | None, strict: bool = False) -> None:
+    def nonneg(owner: _Named, key: str, value: float | None, strict: bool = False) -> None:
         if value is None:
             return
         bad = not math.isfinite(value) or (value <= 0 if strict else value < 0)
         if bad:
             want = "positive" if strict else "zero or positive"
-            err.add(f"{_kind_name(owner)} '{owner.name}': {key} must be {want}, "  # type: ignore[attr-defined]
-                    f"found {value!r}", owner.pos)  # type: ignore[attr-defined]
+            err.add(f"{_kind_name(owner)} '{owner.name}': {key} must be {want}, "
+                    f"found {value!r}", owner.pos)
 
     extent = max((abs(v) for b in bones.values() for xy in (b.start, b.end) for v in xy),
                  default=1.0)
@@ -275,7 +280,8 @@ def _check_expr(tree: A.Expr, creature: A.Creature, err: _Errors,
                         f"{have.value}", where(node))
                 return None
             return have
-        if any(k is None for k in kids):
+        known = [k for k in kids if k is not None]
+        if len(known) < len(kids):
             # The child already reported; still give a type where it is known,
             # so one mistake does not cascade into many.
             return _result_type(node)
@@ -284,23 +290,23 @@ def _check_expr(tree: A.Expr, creature: A.Creature, err: _Errors,
                 err.add(f"unknown unary operator {node.op!r}", where(node))
                 return None
             want = node.operand_type
-            if kids[0] is not want:
+            if known[0] is not want:
                 shown = "'not'" if node.op == "not" else f"'{node.op}'"
                 err.add(f"{shown} expects a {want.value} operand, found "
-                        f"{kids[0].value}", where(node.operand), where(node))
+                        f"{known[0].value}", where(node.operand), where(node))
             return node.type
         if isinstance(node, A.Binary):
             if node.op not in (*A.ARITH_OPS, *A.COMPARE_OPS, *A.LOGIC_OPS):
                 err.add(f"unknown binary operator {node.op!r}", where(node))
                 return None
             want = node.operand_type
-            for side, k, child in (("left", kids[0], node.left), ("right", kids[1], node.right)):
+            for side, k, child in (("left", known[0], node.left), ("right", known[1], node.right)):
                 if k is not want:
                     err.add(f"'{node.op}' expects {want.value} operands, found {k.value} "
                             f"on the {side}", where(child), where(node))
             return node.type
         if isinstance(node, A.If):
-            c, t, e = kids
+            c, t, e = known
             if c is not Type.BOOL:
                 err.add(f"the condition of 'if' must be Bool, found {c.value}",
                         where(node.cond), where(node))

@@ -149,6 +149,7 @@ def attach_comments(module: A.Module, text: str) -> A.Module:
             if isinstance(decl, A.Creature):
                 decl = dataclasses.replace(decl, body=new_stmts)
             else:
+                assert isinstance(decl, A.Controller)  # a sequence has no statements
                 decl = dataclasses.replace(
                     decl, lets=tuple(st for st in new_stmts if isinstance(st, A.Let)),
                     assigns=tuple(st for st in new_stmts if isinstance(st, A.Assign)))

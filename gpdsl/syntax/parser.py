@@ -34,8 +34,8 @@ import importlib.resources
 import math
 import os
 import re
-from collections.abc import Iterator
-from typing import Any
+from collections.abc import Callable, Iterator
+from typing import Any, NoReturn
 
 from lark import Lark, Token, Transformer_NonRecursive, Tree, v_args
 from lark.exceptions import (
@@ -118,7 +118,7 @@ class _Located(Exception):
         self.pos = pos
 
 
-def _fail(message: str, pos: Pos | None, cls: type[DslError] = DslSyntaxError) -> Any:
+def _fail(message: str, pos: Pos | None, cls: type[DslError] = DslSyntaxError) -> NoReturn:
     raise _Located(cls, message, pos)
 
 
@@ -153,6 +153,15 @@ def _options(items: list[Tree], allowed: dict[str, str], where: str) -> dict[str
         vals = item.children
         found[key] = vals[0] if len(vals) == 1 else tuple(vals)
     return found
+
+
+def _binary(op: str) -> Callable[[_ToAst, Any, list], A.Expr]:
+    """The rule of a binary operator ``op``: a method of :class:`_ToAst`."""
+    def make(self: _ToAst, meta: Any, ch: list) -> A.Expr:
+        left, right = ch
+        return A.Binary(op, left, right, _pos(meta))
+
+    return make
 
 
 @v_args(meta=True)
@@ -263,7 +272,7 @@ class _ToAst(Transformer_NonRecursive):
         return ("sequence", _name(name), _name(creature), every, commands, _pos(meta),
                 _tpos(creature))
 
-    def command(self, meta: Any, ch: list) -> tuple[str, str, Pos]:
+    def command(self, meta: Any, ch: list) -> tuple[str, str, Pos | None]:
         return (str(ch[0].value), str(ch[1].value), _pos(meta))
 
     def nop(self, meta: Any, ch: list) -> None:
@@ -301,13 +310,6 @@ class _ToAst(Transformer_NonRecursive):
 
     def not_(self, meta: Any, ch: list) -> A.Expr:
         return A.Unary("not", ch[0], _pos(meta))
-
-    def _binary(op: str):  # type: ignore[misc]
-        def make(self: _ToAst, meta: Any, ch: list) -> A.Expr:
-            left, right = ch
-            return A.Binary(op, left, right, _pos(meta))
-
-        return make
 
     or_ = _binary("or")
     xor_ = _binary("xor")
@@ -430,7 +432,7 @@ def _resolve_sequences(items: list, filename: str, text: str) -> list[A.Decl]:
     creatures = {d.name: d for d in items if isinstance(d, A.Creature)}
     tables: dict[str, A.OpTable] = {}  # one per creature, however many sequences
     decls: list[A.Decl] = []
-    errors: list[DslTypeError] = []
+    errors: list[DslError] = []
     for d in items:
         if not (isinstance(d, tuple) and d[0] == "sequence"):
             decls.append(d)

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
+from typing import Union
 
 from gpdsl.syntax import ast as A
 
@@ -125,7 +126,7 @@ def _leaf(node: A.Expr) -> str:
 
 def _pieces(node: A.Expr, parens: bool = False) -> Iterable[str]:
     """The flat text of ``node`` as a stream of pieces (explicit stack)."""
-    stack: list[object] = [node]
+    stack: list[str | A.Expr] = [node]
     if parens:
         stack = [")", node, "("]
     while stack:
@@ -133,28 +134,29 @@ def _pieces(node: A.Expr, parens: bool = False) -> Iterable[str]:
         if isinstance(item, str):
             yield item
             continue
-        assert isinstance(item, A.Expr)
         kids = item.children
         if not kids:
             yield _leaf(item)
             continue
-        wrapped: list[object] = []
+        wrapped: list[tuple[str | A.Expr, ...]] = []
         for i, k in enumerate(kids):
             if _needs_parens(item, i, k):
                 wrapped.append(("(", k, ")"))
             else:
                 wrapped.append((k,))
-        seq: list[object]
+        seq: list[str | A.Expr]
         if isinstance(item, A.If):
             seq = ["if ", *wrapped[0], " then ", *wrapped[1], " else ", *wrapped[2]]
         elif isinstance(item, A.Binary):
             seq = [*wrapped[0], f" {item.op} ", *wrapped[1]]
-        elif item.op == "not":  # type: ignore[attr-defined]
-            seq = ["not ", *wrapped[0]]
-        elif item.op == "-":  # type: ignore[attr-defined]
-            seq = ["-", *wrapped[0]]
         else:
-            seq = [f"{item.op}(", *kids, ")"]  # type: ignore[attr-defined]
+            assert isinstance(item, A.Unary)  # the only other node with children
+            if item.op == "not":
+                seq = ["not ", *wrapped[0]]
+            elif item.op == "-":
+                seq = ["-", *wrapped[0]]
+            else:
+                seq = [f"{item.op}(", *kids, ")"]
         stack.extend(reversed(seq))
 
 
@@ -234,6 +236,11 @@ class _NewLine(int):
     """A layout item: start a new line indented this many columns."""
 
 
+#: What :func:`_layout`'s stack holds: text, a :class:`_NewLine`, or a node with
+#: the indentation of its continuation lines and whether it is parenthesised.
+_Item = Union[str, _NewLine, tuple[A.Expr, int, bool]]
+
+
 def _layout(node: A.Expr, indent: str, width: int, widths: _Widths, parens: bool,
             level: int = 0, col: int | None = None) -> list[str]:
     """Lines (with indentation) printing ``node`` starting at ``indent``; with
@@ -250,7 +257,7 @@ def _layout(node: A.Expr, indent: str, width: int, widths: _Widths, parens: bool
     lines: list[str] = []
     cur: list[str] = [indent]
     col = len(indent) if col is None else col
-    stack: list[object] = [(node, len(indent), parens)]
+    stack: list[_Item] = [(node, len(indent), parens)]
     while stack:
         item = stack.pop()
         if isinstance(item, str):
@@ -261,7 +268,7 @@ def _layout(node: A.Expr, indent: str, width: int, widths: _Widths, parens: bool
             lines.append("".join(cur))
             cur, col = [" " * item], int(item)
             continue
-        n, ind, par = item  # type: ignore[misc]
+        n, ind, par = item
         if col + widths(n) + (2 if par else 0) <= width or (not n.children and not par):
             flat = _flat(n, par)
             cur.append(flat)
@@ -269,7 +276,7 @@ def _layout(node: A.Expr, indent: str, width: int, widths: _Widths, parens: bool
             continue
         sub = _NewLine(ind + step if ind + step <= cap else ind)
         here = _NewLine(ind)
-        seq: list[object]
+        seq: list[_Item]
         if par:
             seq = ["(", sub, (n, sub, False), here, ")"]
         elif isinstance(n, A.If):
@@ -423,7 +430,7 @@ def _part_lines(p: A.Part, width: int, indent: str = INDENT) -> list[str]:
     return _fill(_part_units(p), indent, width)
 
 
-def _with_comments(stmt: A._Stmt, lines: list[str], indent: str) -> list[str]:
+def _with_comments(stmt: A.Part | A.Assign | A.Let, lines: list[str], indent: str) -> list[str]:
     out = [indent + c for c in stmt.leading]
     out.extend(lines)
     if stmt.trailing:
@@ -467,7 +474,8 @@ def _decl(decl: A.Decl, width: int) -> list[str]:
         for p in decl.body:
             lines.extend(_with_comments(p, _part_lines(p, width), INDENT))
     elif isinstance(decl, A.Controller):
-        for a in (*decl.lets, *decl.assigns):  # lets first: a let is seen by all below it
+        trees: tuple[A.Let | A.Assign, ...] = (*decl.lets, *decl.assigns)
+        for a in trees:  # lets first: a let is seen by all below it
             lines.extend(_with_comments(a, _assign(a, width), INDENT))
     elif decl.codes:
         words = [[decl.table.name(code)] for code in decl.codes]
@@ -526,6 +534,8 @@ def flat_spans(tree: A.Expr) -> tuple[str, dict[A.Path, tuple[int, int]],
         if tag == "close":
             spans[item[1]] = (starts.pop(item[1]), length)
             continue
+        node: A.Expr
+        path: A.Path
         _, node, path = item
         kids = node.children
         if not kids:
@@ -536,7 +546,7 @@ def flat_spans(tree: A.Expr) -> tuple[str, dict[A.Path, tuple[int, int]],
             continue
         parts: list[list[tuple]] = []
         for i, k in enumerate(kids):
-            sub = [("node", k, (*path, i))]
+            sub: list[tuple] = [("node", k, (*path, i))]
             if _needs_parens(node, i, k):
                 sub = [("text", "(", None), *sub, ("text", ")", None)]
             parts.append(sub)
@@ -546,13 +556,15 @@ def flat_spans(tree: A.Expr) -> tuple[str, dict[A.Path, tuple[int, int]],
                    ("text", " else ", None), *parts[2]]
         elif isinstance(node, A.Binary):
             seq = [*parts[0], ("text", f" {node.op} ", path), *parts[1]]
-        elif node.op == "not":  # type: ignore[attr-defined]
-            seq = [("text", "not ", path), *parts[0]]
-        elif node.op == "-":  # type: ignore[attr-defined]
-            seq = [("text", "-", path), *parts[0]]
         else:
-            seq = [("text", node.op, path), ("text", "(", None), *parts[0],  # type: ignore[attr-defined]
-                   ("text", ")", None)]
+            assert isinstance(node, A.Unary)  # the only other node with children
+            if node.op == "not":
+                seq = [("text", "not ", path), *parts[0]]
+            elif node.op == "-":
+                seq = [("text", "-", path), *parts[0]]
+            else:
+                seq = [("text", node.op, path), ("text", "(", None), *parts[0],
+                       ("text", ")", None)]
         stack.append(("close", path))
         stack.extend(reversed(seq))
         stack.append(("open", path))
