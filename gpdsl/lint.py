@@ -255,7 +255,9 @@ def _rules(c: A.Creature) -> list[tuple[Pos | None, str]]:
                 break
 
     # Joints an angular spring or motor turns: those always act on their joint.
-    turned = {p.joint for p in (*c.parts(A.AngularSpring), *c.parts(A.Motor))}
+    turners: tuple[A.AngularSpring | A.Motor, ...] = (*c.parts(A.AngularSpring),
+                                                      *c.parts(A.Motor))
+    turned = {p.joint for p in turners}
     live = [s for s in springs if s.name not in found]
     flat_comps = {comp for comp in range(body.count)
                   if _flat(body, comp, live, turned)}
@@ -287,7 +289,8 @@ def controller_warnings(ctl: A.Controller, filename: str = "<string>",
     """A let no tree needs (directly or through other lets): computed for
     nothing, and most likely a tree that was meant to use it does not."""
     needed = {lt.name for lt in A.needed_lets(ctl.lets, [a.expr for a in ctl.assigns])}
-    used = {r.name for st in (*ctl.lets, *ctl.assigns) for r in A.refs(st.expr)}
+    stmts: tuple[A.Let | A.Assign, ...] = (*ctl.lets, *ctl.assigns)
+    used = {r.name for st in stmts for r in A.refs(st.expr)}
     out = []
     for lt in ctl.lets:
         if lt.name in needed:

@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 import sys
 from collections.abc import Callable
+from typing import Any
 
 __all__ = [
     "MAX", "EXP_SAFE", "num", "truth", "finite", "actuator_state",
@@ -233,15 +234,17 @@ def not_(a: bool) -> bool:
     return not a
 
 
+# The operands are typed Any: a Num operator takes floats and a Bool one bools,
+# which the checker guarantees per node, not a table keyed by name.
+
 #: Unary operator name (as in ``ast.Unary.op``) -> its function.
-UNARY: dict[str, Callable[[float], float] | Callable[[bool], bool]] = {
+UNARY: dict[str, Callable[[Any], float | bool]] = {
     "-": neg, "sin": sin, "cos": cos, "sqrt": sqrt, "log": log, "exp": exp,
     "not": not_,
 }
 
 #: Binary operator name (as in ``ast.Binary.op``) -> its function.
-BINARY: dict[str, Callable[[float, float], float] | Callable[[float, float], bool]
-             | Callable[[bool, bool], bool]] = {
+BINARY: dict[str, Callable[[Any, Any], float | bool]] = {
     "+": add, "-": sub, "*": mul, "/": div, "**": pow,
     ">": gt, ">=": ge, "<": lt, "<=": le,
     "and": and_, "or": or_, "xor": xor,

@@ -204,9 +204,9 @@ def _fold(node: A.Expr, kids: list[Info]) -> Info | None:
     if any(k.value is None for k in kids):
         return None
     if isinstance(node, A.Unary):
-        return _constant(S.UNARY[node.op](kids[0].value))  # type: ignore[arg-type]
+        return _constant(S.UNARY[node.op](kids[0].value))
     assert isinstance(node, A.Binary)
-    return _constant(S.BINARY[node.op](kids[0].value, kids[1].value))  # type: ignore[arg-type]
+    return _constant(S.BINARY[node.op](kids[0].value, kids[1].value))
 
 
 def usable(kid: Info, position: int, atomic: tuple[int, ...]) -> bool:
@@ -285,11 +285,12 @@ def _analyse_tree(tree: A.Expr, sensors: dict[SensorKey, int], guard: set[int],
                                   raw, False, 0, bound, 0, None, boolean)
             continue
         if not nodes:
+            assert isinstance(node, (A.Num, A.Bool))  # the leaves not handled above
             if isinstance(node, A.Num) and type(node.value) is not float:
                 raise ValueError(f"Num constants must be floats, found {node.value!r}")
             if isinstance(node, A.Bool) and type(node.value) is not bool:
                 raise TypeError(f"Bool constants must be bools, found {node.value!r}")
-            info[id(node)] = _constant(node.value)  # type: ignore[attr-defined]
+            info[id(node)] = _constant(node.value)
             continue
         folded = _fold(node, kids)
         if folded is not None:

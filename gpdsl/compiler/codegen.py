@@ -356,15 +356,15 @@ def compile_trees(trees: Sequence[A.Expr], components: Sequence[str] | None = No
         # Compiled on first use (most callers never ask), then called directly.
         raw = _function(_build(trees, True, lets), "compiled_roots")
         fn.roots = raw
-        return raw(values)  # type: ignore[no-any-return]
+        return raw(values)
 
     def from_state(state: Mapping[SensorKey, object]) -> tuple[int, ...]:
-        return fn([c(state[k]) for c, k in zip(convert, sensors)])  # type: ignore[no-any-return]
+        return fn([c(state[k]) for c, k in zip(convert, sensors)])
 
     fn.sensors, fn.components, fn.trees, fn.source = sensors, names, trees, entry.source
     fn.lets = lets
     fn.roots, fn.from_state = roots, from_state
-    return fn  # type: ignore[no-any-return]
+    return fn
 
 
 def compile(controller: A.Controller, creature: A.Creature, *,  # noqa: A001

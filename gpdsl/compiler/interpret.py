@@ -52,13 +52,13 @@ def interpret(expr: A.Expr, state: Mapping[SensorKey, float | bool],
                 if step == _EVAL:
                     todo += [(_APPLY, node), (_EVAL, x)]
                 else:
-                    values.append(S.UNARY[op](values.pop()))  # type: ignore[arg-type]
+                    values.append(S.UNARY[op](values.pop()))
             case A.Binary(op=op, left=a, right=b):
                 if step == _EVAL:
                     todo += [(_APPLY, node), (_EVAL, b), (_EVAL, a)]
                 else:
                     right = values.pop()
-                    values.append(S.BINARY[op](values.pop(), right))  # type: ignore[arg-type]
+                    values.append(S.BINARY[op](values.pop(), right))
             case A.If(cond=c, then=t, orelse=e):
                 if step == _EVAL:
                     todo += [(_APPLY, node), (_EVAL, c)]

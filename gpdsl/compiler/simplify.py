@@ -31,7 +31,7 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import replace as _replace
-from typing import TypeVar
+from typing import TypeGuard, TypeVar
 
 from gpdsl import semantics as S
 from gpdsl.syntax import ast as A
@@ -53,7 +53,7 @@ def _num(e: A.Expr, *values: float) -> bool:
     return isinstance(e, A.Num) and e.value in values
 
 
-def _const(e: A.Expr) -> bool:
+def _const(e: A.Expr) -> TypeGuard[A.Num | A.Bool]:
     return isinstance(e, (A.Num, A.Bool))
 
 
@@ -68,7 +68,7 @@ def _constant(value: float | bool) -> A.Expr:
 def _unary(n: A.Unary) -> A.Expr:
     x = n.operand
     if _const(x):
-        return _constant(S.UNARY[n.op](x.value))  # type: ignore[attr-defined,arg-type]
+        return _constant(S.UNARY[n.op](x.value))
     if isinstance(x, A.Unary) and x.op == n.op and n.op in ("-", "not"):
         return x.operand  # - - x, not not x
     if n.op == "not" and isinstance(x, A.Binary) and x.op in _NEGATED:
@@ -80,17 +80,18 @@ def _unary(n: A.Unary) -> A.Expr:
 
 def _arith(n: A.Binary) -> A.Expr:
     op, a, b = n.op, n.left, n.right
-    neg_a = isinstance(a, A.Unary) and a.op == "-"
-    neg_b = isinstance(b, A.Unary) and b.op == "-"
+    # The operand of a negated side (``-x``), or None.
+    neg_a = a.operand if isinstance(a, A.Unary) and a.op == "-" else None
+    neg_b = b.operand if isinstance(b, A.Unary) and b.op == "-" else None
     if op == "+":
         if _num(b, 0.0):
             return a
         if _num(a, 0.0):
             return b
-        if neg_b:
-            return A.Binary("-", a, b.operand, n.pos)  # type: ignore[attr-defined]
-        if neg_a:
-            return A.Binary("-", b, a.operand, n.pos)  # type: ignore[attr-defined]
+        if neg_b is not None:
+            return A.Binary("-", a, neg_b, n.pos)
+        if neg_a is not None:
+            return A.Binary("-", b, neg_a, n.pos)
     elif op == "-":
         if _same(a, b):
             return A.Num(0.0)
@@ -98,8 +99,8 @@ def _arith(n: A.Binary) -> A.Expr:
             return a
         if _num(a, 0.0):
             return A.Unary("-", b, n.pos)
-        if neg_b:
-            return A.Binary("+", a, b.operand, n.pos)  # type: ignore[attr-defined]
+        if neg_b is not None:
+            return A.Binary("+", a, neg_b, n.pos)
     elif op == "*":
         if _num(b, 1.0):
             return a
@@ -111,8 +112,8 @@ def _arith(n: A.Binary) -> A.Expr:
             return A.Unary("-", a, n.pos)
         if _num(a, -1.0):
             return A.Unary("-", b, n.pos)
-        if neg_a and neg_b:
-            return A.Binary("*", a.operand, b.operand, n.pos)  # type: ignore[attr-defined]
+        if neg_a is not None and neg_b is not None:
+            return A.Binary("*", neg_a, neg_b, n.pos)
     elif op == "/":
         if _same(a, b):
             return A.Num(1.0)  # x / x = 1, and 0 / 0 is protected to 1
@@ -178,9 +179,9 @@ def _rewrite(node: A.Expr) -> A.Expr:
     if isinstance(node, A.Unary):
         return _unary(node)
     if isinstance(node, A.Binary):
-        if _const(node.left) and _const(node.right):
-            return _constant(S.BINARY[node.op](node.left.value,  # type: ignore[attr-defined]
-                                               node.right.value))  # type: ignore[attr-defined]
+        left, right = node.left, node.right
+        if _const(left) and _const(right):
+            return _constant(S.BINARY[node.op](left.value, right.value))
         if node.op in A.ARITH_OPS:
             return _arith(node)
         if node.op in A.COMPARE_OPS:
@@ -227,7 +228,8 @@ def simplify_controller(ctl: A.Controller) -> A.Controller:
             lets.append(lt if body is lt.expr else _with_expr(lt, body))
     assigns = [_with_expr(a, simplify(A.substitute(a.expr, env))) for a in ctl.assigns]
     while True:
-        uses = Counter(r.name for st in (*lets, *assigns) for r in A.refs(st.expr))
+        stmts: tuple[A.Let | A.Assign, ...] = (*lets, *assigns)
+        uses = Counter(r.name for st in stmts for r in A.refs(st.expr))
         once = next((lt for lt in reversed(lets) if uses[lt.name] <= 1), None)
         if once is None:
             break

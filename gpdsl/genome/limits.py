@@ -90,4 +90,5 @@ def controller_fits(ctl: A.Controller | A.Sequence, limits: Limits) -> bool:
     sequence) is within ``limits``."""
     if isinstance(ctl, A.Sequence):
         return len(ctl.codes) <= limits.max_length
-    return all(tree_fits(st.expr, limits) for st in (*ctl.lets, *ctl.assigns))
+    stmts: tuple[A.Let | A.Assign, ...] = (*ctl.lets, *ctl.assigns)
+    return all(tree_fits(st.expr, limits) for st in stmts)
