@@ -18,8 +18,6 @@ from __future__ import annotations
 import difflib
 import math
 from collections.abc import Iterable
-from typing import Union
-
 from gpdsl.errors import DslError, DslTypeError, Pos
 from gpdsl.syntax import ast as A
 from gpdsl.syntax.ast import Type
@@ -64,10 +62,6 @@ def _unknown(name: str, candidates: Iterable[str]) -> str:
     return f"unknown name '{name}'" + (f"; did you mean '{close[0]}'?" if close else "")
 
 
-#: The parts that have a name (every part but a setting).
-_Named = Union[A.Bone, A.Joint, A.Spring, A.Claw, A.AngularSpring, A.Motor]
-
-
 def _kind_name(part: object) -> str:
     return {
         A.Bone: "bone", A.Joint: "joint", A.Spring: "spring", A.Claw: "claw",
@@ -108,7 +102,7 @@ def _check_creature(c: A.Creature, err: _Errors) -> None:
     if not bones:
         err.add(f"creature '{c.name}' has no bones; expected at least one 'bone'", c.pos)
 
-    def bone_of(ref: A.Point, owner: _Named) -> A.Bone | None:
+    def bone_of(ref: A.Point, owner: A.NamedPart) -> A.Bone | None:
         found = names.get(ref.bone)
         if isinstance(found, A.Bone):
             return found
@@ -118,7 +112,7 @@ def _check_creature(c: A.Creature, err: _Errors) -> None:
                 ref.pos, owner.pos)
         return None
 
-    def joint_of(name: str, owner: _Named) -> A.Joint | None:
+    def joint_of(name: str, owner: A.NamedPart) -> A.Joint | None:
         found = names.get(name)
         if isinstance(found, A.Joint):
             return found
@@ -128,7 +122,7 @@ def _check_creature(c: A.Creature, err: _Errors) -> None:
                 owner.pos)
         return None
 
-    def nonneg(owner: _Named, key: str, value: float | None, strict: bool = False) -> None:
+    def nonneg(owner: A.NamedPart, key: str, value: float | None, strict: bool = False) -> None:
         if value is None:
             return
         bad = not math.isfinite(value) or (value <= 0 if strict else value < 0)

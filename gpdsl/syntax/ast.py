@@ -36,8 +36,8 @@ __all__ = [
     "BINARY_FAMILIES", "SENSORS", "SENSOR_TYPES", "SENSOR_ARGS", "CLOCK",
     # re-exported from gpdsl.syntax.decls:
     "Point", "Bone", "Joint", "Spring", "Claw", "AngularSpring", "Motor", "Setting",
-    "Part", "ActivePart", "Creature", "Assign", "Let", "Controller", "Sequence", "OpTable",
-    "Command", "Module", "Decl", "SETTINGS", "STATES",
+    "Part", "NamedPart", "ActivePart", "Creature", "Assign", "Let", "Controller",
+    "Sequence", "OpTable", "Command", "Module", "Decl", "SETTINGS", "STATES",
     "walk", "fold", "get", "replace", "size", "depth", "dump", "Path", "refs",
     "substitute", "needed_lets",
 ]
@@ -505,5 +505,6 @@ def dump(tree: Expr) -> str:
 # Declarations live in their own module; they are part of the AST's public face.
 from gpdsl.syntax.decls import (  # noqa: E402
     SETTINGS, STATES, ActivePart, AngularSpring, Assign, Bone, Claw, Command, Controller,
-    Creature, Decl, Joint, Let, Module, Motor, OpTable, Part, Point, Sequence, Setting, Spring,
+    Creature, Decl, Joint, Let, Module, Motor, NamedPart, OpTable, Part, Point, Sequence,
+    Setting, Spring,
 )

@@ -17,8 +17,8 @@ if TYPE_CHECKING:
 
 __all__ = [
     "Point", "Bone", "Joint", "Spring", "Claw", "AngularSpring", "Motor", "Setting",
-    "Part", "ActivePart", "Creature", "Assign", "Let", "Controller", "Sequence", "OpTable",
-    "Command", "Module", "Decl", "SETTINGS", "STATES",
+    "Part", "NamedPart", "ActivePart", "Creature", "Assign", "Let", "Controller",
+    "Sequence", "OpTable", "Command", "Module", "Decl", "SETTINGS", "STATES",
 ]
 
 T = TypeVar("T")
@@ -143,6 +143,8 @@ class Setting(_Stmt):
 
 
 Part = Union[Bone, Joint, Spring, Claw, AngularSpring, Motor, Setting]
+#: Every part but a setting: the parts that have a name.
+NamedPart = Union[Bone, Joint, Spring, Claw, AngularSpring, Motor]
 ActivePart = Union[Spring, Claw, AngularSpring, Motor]
 
 
