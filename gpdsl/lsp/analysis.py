@@ -48,7 +48,7 @@ from gpdsl.syntax.parser import parse
 from gpdsl.syntax.prescan import bad_break, size_error
 from gpdsl.types import check
 from gpdsl.lsp.index import Index, build_index
-from gpdsl.lsp.tokens import (DECL_KEYWORDS, PART_KEYWORDS, Lexed, Lines, Span, lex)
+from gpdsl.lsp.tokens import (DECL_KEYWORDS, PART_KEYWORDS, Lexed, Lines, Span, Tok, lex)
 
 __all__ = ["Diagnostic", "Analysis", "analyse"]
 
@@ -339,7 +339,7 @@ def _span_at(line: int, column: int, lexed: Lexed, lines: Lines, grow: bool) -> 
     return Span(t.line, t.col, end.end_line, end.end_col)
 
 
-def _closing(toks: list, i: int) -> object | None:
+def _closing(toks: list[Tok], i: int) -> Tok | None:
     """The ``)`` matching the ``(`` at token ``i``, within a bounded look."""
     depth = 0
     for j in range(i, min(len(toks), i + _CALL_TOKENS)):

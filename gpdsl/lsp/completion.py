@@ -53,7 +53,7 @@ __all__ = ["Item", "complete"]
 #: Sensors offered where an expression may start (azimuth is a type error in 2D).
 _SENSORS = ("contact", "angle", "elevation")
 #: Part kinds by their keyword's terminal.
-_PART_OF = {"BONE": A.Bone, "JOINT": A.Joint, "SPRING": A.Spring, "CLAW": A.Claw,
+_PART_OF: dict[str, type[A.NamedPart]] = {"BONE": A.Bone, "JOINT": A.Joint, "SPRING": A.Spring, "CLAW": A.Claw,
             "ANGULAR": A.AngularSpring, "MOTOR": A.Motor}
 #: Tokens that end an expression: after one on an earlier line, a new assignment
 #: may start (used when the declaration does not parse up to the cursor).
@@ -193,8 +193,8 @@ class _Context:
             return [self.keyword("nop")]
         table = A.OpTable.of(c)
         out = []
-        if self.prev_type() == "DOT" and self.prev_type(2) == "NAME":
-            comp = self.prev(2)
+        comp = self.prev(2)
+        if self.prev_type() == "DOT" and comp is not None and comp.type == "NAME":
             start = Span(comp.line, comp.col, self.replace.end_line, self.replace.end_col)
             for code, cmd in enumerate(table.commands):
                 if cmd.component == comp.value:
@@ -227,6 +227,7 @@ class _Context:
         its text before the cursor, then those of its last good parse."""
         want = _PART_OF[keyword]
         c = self.creature()
+        assert self.head is not None  # items() asks only inside a declaration
         last = {p.name: p for p in c.body if isinstance(p, want)} if c is not None else {}
         cname = c.name if c is not None else self.toks[self.head + 1].value
         names = [self.toks[i + 1].value for i in range(brace + 1, self.cut - 1)
@@ -242,7 +243,7 @@ class _Context:
         if sensor is not None:
             if c is None:
                 return []
-            want = {"bone": A.Bone, "joint": A.Joint}[sensor]
+            want: type[A.Bone | A.Joint] = {"bone": A.Bone, "joint": A.Joint}[sensor]
             return [self.part(p, c.name) for p in c.body if isinstance(p, want)]
         accepts = self.accepts()
         if accepts is None:  # the declaration does not parse up to here: guess
@@ -280,6 +281,7 @@ class _Context:
                 for i in range(found[-1] + 2, self.cut)):
             found.pop()  # the cursor is in this let's own body
         known: dict[str, A.Let] = {}
+        assert self.head is not None  # items() asks only inside a declaration
         ctl = self.analysis.module.find(toks[self.head + 1].value) \
             if self.analysis.module is not None and self.head + 1 < len(toks) else None
         if isinstance(ctl, A.Controller):
@@ -305,12 +307,14 @@ class _Context:
 
     def sensor_argument(self) -> str | None:
         """The part kind the sensor argument at the cursor takes, if it is one."""
-        if self.prev_type() == "LPAR" and self.prev_type(2) == "NAME":
-            kinds = A.SENSOR_ARGS.get(self.prev(2).value)
+        fn = self.prev(2)
+        if self.prev_type() == "LPAR" and fn is not None and fn.type == "NAME":
+            kinds = A.SENSOR_ARGS.get(fn.value)
             return kinds[0] if kinds else None
+        fn = self.prev(4)
         if self.prev_type() == "COMMA" and self.prev_type(2) == "NAME" and \
-                self.prev_type(3) == "LPAR" and self.prev_type(4) == "NAME":
-            kinds = A.SENSOR_ARGS.get(self.prev(4).value)
+                self.prev_type(3) == "LPAR" and fn is not None and fn.type == "NAME":
+            kinds = A.SENSOR_ARGS.get(fn.value)
             return kinds[1] if kinds and len(kinds) > 1 else None
         return None
 

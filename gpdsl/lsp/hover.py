@@ -17,6 +17,7 @@ from __future__ import annotations
 import bisect
 import dataclasses
 from dataclasses import dataclass
+from typing import Any, cast
 
 from gpdsl.syntax import ast as A
 from gpdsl.syntax.printer import format, format_expr
@@ -130,11 +131,12 @@ def _name(analysis: Analysis, occ: Occurrence) -> str:
             return (f"unknown name `{name}`: creature `{cname}` has no such part"
                     if cname in analysis.creatures else
                     f"`{name}` of creature `{cname}`, which is not declared in this file")
-        return describe_part(node, cname)  # type: ignore[arg-type]
+        # A part's key names a part (Index._add files each node under its kind).
+        return describe_part(cast(A.NamedPart, node), cname)
     (_, name) = occ.key
     if node is None:
         return f"unknown creature `{name}`: no declaration of that name in this file"
-    return _describe_decl(node, analysis)  # type: ignore[arg-type]
+    return _describe_decl(cast(A.Decl, node), analysis)  # a declaration's key, likewise
 
 
 def describe_let(lt: A.Let, controller: str) -> str:
@@ -149,25 +151,25 @@ def describe_let(lt: A.Let, controller: str) -> str:
     return f"{text}, computed once per control tick\n\n```gp\n{shown}\n```"
 
 
-def describe_part(part: A.Part, creature: str) -> str:
+def describe_part(part: A.NamedPart, creature: str) -> str:
     """``joint `knee` of creature `walker` `` and the part's canonical source."""
     kind = KIND_NAMES.get(part.kind, part.kind)
-    text = f"{kind} `{part.name}` of creature `{creature}`"  # type: ignore[union-attr]
+    text = f"{kind} `{part.name}` of creature `{creature}`"
     if isinstance(part, (A.Spring, A.Claw, A.AngularSpring, A.Motor)):
         states = ", ".join(A.STATES[part.kind])
         text += f" (states {states}; takes a {root_type(part).value} tree)"
     return f"{text}\n\n```gp\n{canonical(part)}\n```"
 
 
-def canonical(node: object) -> str:
+def canonical(node: A.Decl | A.Part | A.Let) -> str:
     """The printer's text of a part, or a declaration's header (its body left out)."""
     if isinstance(node, (A.Creature, A.Controller, A.Sequence)):
-        empty = {"body": ()} if isinstance(node, A.Creature) else \
+        empty: dict[str, Any] = {"body": ()} if isinstance(node, A.Creature) else \
             {"assigns": (), "lets": ()} if isinstance(node, A.Controller) else {"codes": ()}
-        bare = dataclasses.replace(node, leading=(), trailing=None, header=None, closing=(),
-                                   **empty)
-        return format(bare).rstrip("\n").removesuffix("}").rstrip()
-    bare = dataclasses.replace(node, leading=(), trailing=None)  # type: ignore[type-var]
+        header = dataclasses.replace(node, leading=(), trailing=None, header=None,
+                                     closing=(), **empty)
+        return format(header).rstrip("\n").removesuffix("}").rstrip()
+    bare = dataclasses.replace(node, leading=(), trailing=None)
     return format(bare)
 
 

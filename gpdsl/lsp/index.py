@@ -23,8 +23,9 @@ from __future__ import annotations
 
 import bisect
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import NamedTuple, Union
 
+from gpdsl.errors import Pos
 from gpdsl.syntax import ast as A
 from gpdsl.lsp.tokens import Lexed, Span, span_of
 
@@ -32,6 +33,8 @@ __all__ = ["Key", "Occurrence", "CommandAt", "AssignAt", "PointAt", "Symbol", "I
            "build_index", "KIND_NAMES"]
 
 Key = tuple[str, ...]
+#: What a definition names: a declaration, a part or a let.
+Node = Union[A.Decl, A.NamedPart, A.Let]
 
 #: How a part kind is said in prose.
 KIND_NAMES = {"bone": "bone", "joint": "joint", "spring": "spring", "claw": "claw",
@@ -118,7 +121,7 @@ class Index:
         self.definitions: dict[Key, Occurrence] = {}
         self.references: dict[Key, list[Occurrence]] = {}
         #: the declaration or part each definition key names (the first of a name)
-        self.nodes: dict[Key, object] = {}
+        self.nodes: dict[Key, Node | None] = {}
         self.symbols: list[Symbol] = []
         self.occurrences = _Sorted([])
         self.commands = _Sorted([])
@@ -126,7 +129,7 @@ class Index:
         self.points = _Sorted([])
 
     def _add(self, span: Span, key: Key, kind: str, definition: bool,
-             node: object = None) -> None:
+             node: Node | None = None) -> None:
         occ = Occurrence(span, key, kind, definition)
         self._occurrences.append(occ)
         self.references.setdefault(key, []).append(occ)
@@ -161,17 +164,17 @@ class _Builder:
         self.module = module
         self.lexed = lexed
         self.toks = lexed.tokens
-        self.creatures: dict[str, dict[str, A.Part]] = {}
+        self.creatures: dict[str, dict[str, A.NamedPart]] = {}
         for c in module.creatures:
             if c.name not in self.creatures:
                 self.creatures[c.name] = {p.name: p for p in reversed(c.body)
                                           if not isinstance(p, A.Setting)}
 
     # --- tokens by position -------------------------------------------------------
-    def tok(self, pos: object, ahead: int = 0, typ: str = "NAME", value: str | None = None):
+    def tok(self, pos: Pos | None, ahead: int = 0, typ: str = "NAME", value: str | None = None):
         """The token ``ahead`` places after the one where ``pos`` starts, if it has
         type ``typ`` (and text ``value``)."""
-        s = span_of(pos)  # type: ignore[arg-type]
+        s = span_of(pos)
         if s is None:
             return None
         i = self.lexed.index_at(s.line, s.col)

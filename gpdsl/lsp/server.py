@@ -39,7 +39,7 @@ import sys
 import threading
 import traceback
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 from lsprotocol import types as T
 from pygls.io_ import StdoutWriter
@@ -210,7 +210,7 @@ class GpdslServer(LanguageServer):
     # --- positions ----------------------------------------------------------------------
     def _encoding(self) -> str:
         enc = self.workspace.position_encoding
-        return str(enc.value if hasattr(enc, "value") else enc or "utf-16")
+        return str(enc.value if isinstance(enc, T.PositionEncodingKind) else enc or "utf-16")
 
     def positions(self, lines: Lines) -> Positions:
         """The converter for one text (kept while the text is current: building it
@@ -334,7 +334,8 @@ def _guarded(default: Any) -> Callable[[F], F]:
             except Exception:
                 _report(ls, fn.__name__, traceback.format_exc())
                 return default
-        return run  # type: ignore[return-value]
+        # run takes fn's arguments and returns what fn returns (or default).
+        return cast(F, run)
     return wrap
 
 
@@ -472,7 +473,7 @@ def make_server() -> GpdslServer:
         if ls.hierarchical():
             return [_symbol(ls, a.lines, s) for s in found]
         flat: list[T.SymbolInformation] = []
-        stack = [(s, None) for s in reversed(found)]
+        stack: list[tuple[Symbol, str | None]] = [(s, None) for s in reversed(found)]
         while stack:
             s, parent = stack.pop()
             flat.append(T.SymbolInformation(

@@ -15,7 +15,7 @@ counted at ``\\n`` only, as gpdsl and lark count them (:class:`Lines`).
 from __future__ import annotations
 
 import bisect
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 from lark.exceptions import UnexpectedCharacters
 
@@ -128,6 +128,10 @@ def lex(text: str) -> Lexed:
             for t in g.lex(text[start:] if start else text, dont_ignore=True):
                 if t.type == "WS":
                     continue
+                # lark types a token's place Optional; the lexer sets all of it.
+                assert t.line is not None and t.column is not None
+                assert t.end_line is not None and t.end_column is not None
+                assert t.start_pos is not None
                 line = base_line + t.line - 1
                 col = t.column - 1 + (base_col if t.line == 1 else 0)
                 end_line = base_line + t.end_line - 1
@@ -143,7 +147,9 @@ def lex(text: str) -> Lexed:
             restarts += 1
             if restarts > MAX_RESTARTS:
                 return Lexed(tokens, comments, False)
-            bad = start + err.pos_in_stream
+            # lark declares pos_in_stream None on the base class; the lexer's
+            # UnexpectedCharacters always sets it to the offset it stopped at.
+            bad = start + cast(int, err.pos_in_stream)
             # Where lexing resumes, one character on (a bad "\n" cannot happen:
             # the whitespace terminal takes every newline).
             line = base_line + err.line - 1
