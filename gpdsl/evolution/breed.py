@@ -116,7 +116,8 @@ def genotype_size(genotype: Genotype) -> int:
     sequence."""
     if isinstance(genotype, A.Sequence):
         return len(genotype.codes)
-    return sum(A.size(st.expr) for st in (*genotype.lets, *genotype.assigns))
+    stmts: tuple[A.Let | A.Assign, ...] = (*genotype.lets, *genotype.assigns)
+    return sum(A.size(st.expr) for st in stmts)
 
 
 def _make(name: str, genotype: Genotype, op: str, parents: tuple[str, ...],
@@ -135,6 +136,7 @@ def initial_population(creature: A.Creature, genome: str, seeds: list[Genotype],
     limits = options.limits
     randoms: list[Genotype]
     if genome == "tree":
+        assert options.init_max_depth is not None  # for_genome gave it the genome's
         randoms = list(ramped_half_and_half(
             creature, rng, n, options.init_min_depth, options.init_max_depth,
             every=options.every, limits=limits, clock=bool(options.clock)))
@@ -279,6 +281,8 @@ def _breed(previous: list[Individual], arrivals: list[Individual], n: int,
     """``n`` individuals bred from ``previous`` (one population, or one island):
     its elites, then ``arrivals`` (migrants from another island) unchanged, then
     children of its tournament winners (or of the archive's elites)."""
+    # next_generation resolved the options for the genome: no rate is None.
+    assert options.crossover_rate is not None and options.mutation_rate is not None
     fitness = np.array([ind.fitness for ind in previous], dtype=float)
     stones = options.archive_parents if archive is not None else 0.0
     limits = options.limits

@@ -352,8 +352,8 @@ def verified_checkpoint(root: Path, label: str) -> dict[str, Any] | None:
             return checkpoint
         if _read(path) != before:
             continue
-        err = damage_error(root, damages, checkpoint["generation"])
-        out = DamagedRunError(f"the run is damaged: {err.message}", err.filename, 0, 0)
-        out.others = err.others
+        damage = damage_error(root, damages, checkpoint["generation"])
+        out = DamagedRunError(f"the run is damaged: {damage.message}", damage.filename, 0, 0)
+        out.others = damage.others
         raise out
     raise R.RunError("its checkpoint kept changing while it was read; try again", label, 0, 0)

@@ -257,6 +257,8 @@ class Options:
 
     @property
     def cuts(self) -> Cuts:
+        # Of options a genome resolved (for_genome): these are never None then.
+        assert self.root_crossover is not None and self.across_components is not None
         return Cuts(self.root_crossover, self.shared_cuts, self.internal_cuts,
                     self.across_components)
 

@@ -217,8 +217,7 @@ def resolve(spec: str, *, controller: str | None = None, creature: str | None = 
     module = check(load(path))
     ctls = module.controllers
     if creature is not None:
-        body = module.creature(creature)
-        if body is None:
+        if module.creature(creature) is None:
             raise unknown(creature, "creature", module.creatures, path,
                            f"--creature {creature}")
         ctls = tuple(c for c in ctls if c.creature == creature)
@@ -245,9 +244,9 @@ def resolve(spec: str, *, controller: str | None = None, creature: str | None = 
                                 f"there: {_listing(module.controllers)}", typed)
             raise unknown(name, "controller", module.controllers, path, typed)
         decl = found
-    body = module.creature(decl.creature)
-    assert body is not None  # the checker resolved the controller's creature
-    target = Target(spec, module, body, decl, path)
+    own = module.creature(decl.creature)
+    assert own is not None  # the checker resolved the controller's creature
+    target = Target(spec, module, own, decl, path)
     if creature is not None and decl.creature != creature:
         other = module.creature(creature)
         assert other is not None  # looked up above
