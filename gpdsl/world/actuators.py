@@ -102,9 +102,10 @@ class SpringActuator:
         pa, pb = ba.body.local_to_world(la), bb.body.local_to_world(lb)
         drawn = math.dist(pa, pb)
         if part.lengths is not None:
-            lengths = tuple(float(v) for v in part.lengths)
+            contracted, relaxed, stretched = (float(v) for v in part.lengths)
         else:
-            lengths = tuple(f * drawn for f in B.SPRING_FRACTIONS)
+            contracted, relaxed, stretched = (f * drawn for f in B.SPRING_FRACTIONS)
+        lengths = (contracted, relaxed, stretched)
         stiffness = part.stiffness if part.stiffness is not None else B.SPRING_STIFFNESS
         kappa = 0.0
         for bone, (x, y) in ((ba, la), (bb, lb)):
@@ -114,7 +115,7 @@ class SpringActuator:
         c = pymunk.DampedSpring(ba.body, bb.body, la, lb, lengths[1], stiffness, damping)
         c.collide_bodies = False
         world.space.add(c)
-        return cls(part.name, c, lengths, (ia, ib), (la, lb))  # type: ignore[arg-type]
+        return cls(part.name, c, lengths, (ia, ib), (la, lb))
 
     def set(self, state: int) -> None:
         if state != self.state:
@@ -138,7 +139,8 @@ class AngularActuator:
     def make(cls, world: B.World, part: A.AngularSpring) -> AngularActuator:
         ji = world.joint_index[part.joint]
         j = world.joints[ji]
-        angles = tuple(float(v) for v in (part.angles or B.ANGULAR_ANGLES))
+        contracted, relaxed, stretched = (float(v) for v in (part.angles or B.ANGULAR_ANGLES))
+        angles = (contracted, relaxed, stretched)
         stiffness = part.stiffness if part.stiffness is not None else B.ANGULAR_STIFFNESS
         a, b = world.bones[j.a].body, world.bones[j.b].body
         stiffness = _clamped(world, "angular spring", part.name, stiffness,
@@ -148,7 +150,7 @@ class AngularActuator:
                                       _rest_angle(angles[1]), stiffness, damping)
         c.collide_bodies = False
         world.space.add(c)
-        return cls(part.name, c, angles, ji)  # type: ignore[arg-type]
+        return cls(part.name, c, angles, ji)
 
     def set(self, state: int) -> None:
         if state != self.state:

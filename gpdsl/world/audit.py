@@ -145,8 +145,9 @@ def audit(trajectory: dict[str, Any], creature: A.Creature, *, limit: int = 10
                     return found
         for j in joints:
             a, b = j["a"], j["b"]
-            pa = _world(*poses[a], j["at"][0])
-            pb = _world(*poses[b], j["at"][1])
+            (xa, ya, ta), (xb, yb, tb) = poses[a], poses[b]
+            pa = _world(xa, ya, ta, j["at"][0])
+            pb = _world(xb, yb, tb, j["at"][1])
             gap = math.dist(pa, pb)
             slack = float(bones[a]["radius"]) + float(bones[b]["radius"]) + JOINT_SLACK
             if gap > slack and add("joint", t, f"joint '{j['name']}' is {gap:.1f} cm open"):

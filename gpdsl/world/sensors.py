@@ -35,7 +35,7 @@ if TYPE_CHECKING:
 __all__ = ["track_contact", "reader", "read", "normalise", "raw_angle", "SensorKey"]
 
 #: (kind, part name), the project's sensor key (the same type as the compiler's).
-SensorKey = tuple[str, ...]
+SensorKey = tuple[str, str]
 
 _DEG = 180.0 / math.pi
 

@@ -224,9 +224,10 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
     try:
         if per_step:
             # The hot loop of tree controllers: kept free of anything per-tick.
+            assert ctl is not None  # only a tree controller plays every step
             for i in range(n):
                 clock[0] = i * dt
-                states = ctl(read())  # type: ignore[misc]
+                states = ctl(read())
                 if states != prev:
                     for a, s in zip(acts, states):
                         a.set(s)
@@ -257,8 +258,8 @@ def simulate(world: World, controller: A.Controller | A.Sequence, *,
                             for a, s in zip(acts, states):
                                 a.set(s)
                             prev = states
-                    elif ncodes:
-                        move = moves[codes[op]]  # type: ignore[index]
+                    elif op is not None:  # a sequence with codes (op set above)
+                        move = moves[codes[op]]
                         if move is not None:
                             move[0].set(move[1])
                     if on_tick is not None:

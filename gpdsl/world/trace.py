@@ -187,8 +187,9 @@ def trace(creature: A.Creature, controller: A.Controller | A.Sequence,
     compiled = None
     read = None
     table: A.OpTable | None = None
+    codes: tuple[int, ...] = ()
     if isinstance(controller, A.Sequence):
-        table = controller.table
+        table, codes = controller.table, controller.codes
     else:
         compiled = compile_controller(controller, creature, check=False)
         labels = tuple(sensor_label(k) for k in compiled.sensors)
@@ -219,7 +220,7 @@ def trace(creature: A.Creature, controller: A.Controller | A.Sequence,
               if _at_limit(b.angle - a.angle, limit)]
         played = None
         if table is not None and op is not None:
-            played = table.name(controller.codes[op])  # type: ignore[union-attr]
+            played = table.name(codes[op])
         held, sensors = seen
         out.ticks.append(Tick(
             i * dt, {c: A.STATES[a.kind][a.state] for c, a in zip(components, acts)},
