@@ -184,7 +184,7 @@ def diff_controllers(old: A.Controller | A.Sequence, new: A.Controller | A.Seque
     if simplify:
         out.simplified = True
         out.written_identical = written_identical
-        old, new = simplified(old), simplified(new)  # type: ignore[assignment]
+        old, new = simplified(old), simplified(new)
         assert isinstance(old, A.Controller) and isinstance(new, A.Controller)
     shared = {(lt.name, lt.expr.type) for lt in old.lets} & {
         (lt.name, lt.expr.type) for lt in new.lets}
@@ -223,9 +223,9 @@ def paint(text: str, marks: list[tuple[int, int, str]],
     style)``. Marks are (start, end, style); where they overlap the innermost
     (shortest) wins, so an update inside a moved subtree shows as an update."""
     style: list[str | None] = [None] * len(text)
-    for start, end, s in sorted(marks, key=lambda m: -(m[1] - m[0])):
+    for start, end, mark in sorted(marks, key=lambda m: -(m[1] - m[0])):
         for k in range(start, end):
-            style[k] = s
+            style[k] = mark
     out: list[str] = []
     k = 0
     while k < len(text):

@@ -310,10 +310,10 @@ class _Matcher:
                             stack.append((x, y))
                             break
             for x in ca:  # pairs matched earlier may have free children too
-                y = self.m1.get(x)
-                if y is not None and b.parent[y] == j and (x, y) not in stack:
+                mate = self.m1.get(x)
+                if mate is not None and b.parent[mate] == j and (x, mate) not in stack:
                     if any(c not in self.m1 for c in a.children[x]):
-                        stack.append((x, y))
+                        stack.append((x, mate))
 
 
 def _expand(open_list: list[int], ix: _Index, height: int) -> list[int]:

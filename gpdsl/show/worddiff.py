@@ -20,7 +20,7 @@ the printer wraps them.
 from __future__ import annotations
 
 import difflib
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from gpdsl.show.treediff import Action
@@ -48,7 +48,8 @@ def terminal(color: bool) -> Callable[[str, str | None], str]:
     return wrap
 
 
-def opcodes(old: tuple[int, ...], new: tuple[int, ...]) -> list[tuple[str, int, int, int, int]]:
+def opcodes(old: tuple[int, ...], new: tuple[int, ...]
+            ) -> Sequence[tuple[str, int, int, int, int]]:
     return difflib.SequenceMatcher(a=list(old), b=list(new), autojunk=False).get_opcodes()
 
 
@@ -213,6 +214,7 @@ class TreeWords:
             elif isinstance(node, A.Unary) and node.op in _PREFIX:
                 own = w(self.label(q, _PREFIX[node.op], s))
             else:
+                assert isinstance(node, A.Unary)  # a function call: the last kind left
                 own = w(self.label(q, node.op, s)) + w([("(", s)]) + w([(")", s)])
             self.own[q] = own + sum(self.kid[k] for k in kids)
             if q:
@@ -263,7 +265,8 @@ class TreeWords:
         cap = P.max_indent(self.width)
         step = len(P.INDENT)
         lines: list[Line] = []
-        cur_indent, cur = indent, []  # the current line
+        cur_indent = indent
+        cur: list[Piece] = []  # the current line
         # Items: ("text", pieces) | ("nl", indent) | ("lines", lines: the first
         # joined to the current line) | ("node", path, indent, parens, own_dels)
         stack: list[tuple[Any, ...]] = [("node", q, len(indent), parens, True)]
