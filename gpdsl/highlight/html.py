@@ -50,7 +50,9 @@ _STYLE = {"c1": "font-style: italic; ", "kd": "font-weight: 600; ", "nc": "font-
 def css_class(ttype: _TokenType) -> str:
     """Pygments' short class name of a token type (its nearest named parent's)."""
     while ttype not in STANDARD_TYPES:
-        ttype = ttype.parent
+        parent = ttype.parent
+        assert parent is not None  # Token, the root of every type, is a standard one
+        ttype = parent
     return STANDARD_TYPES[ttype]
 
 

@@ -86,7 +86,7 @@ _OPERATOR_RE = "|".join(re.escape(op) for op in OPERATORS)
 _NOT_KEYWORD = r"(?!(?:%s)%s)" % ("|".join(sorted(KEYWORDS, key=lambda w: (-len(w), w))), _END)
 
 
-def _name_after(token: object) -> list[tuple[object, ...]]:
+def _name_after(token: object) -> list[tuple[object, ...] | default]:
     """A state that reads the one name a keyword (or a ``.``) introduces, across
     whitespace and comments; anything else ends it untouched."""
     return [(WHITESPACE, Whitespace), (COMMENT, Comment.Single),
@@ -130,7 +130,8 @@ class GpdslLexer(RegexLexer):
         "attribute": _name_after(Name.Attribute),
     }
 
-    def analyse_text(text: str) -> float:  # type: ignore[override]
+    @staticmethod  # as Pygments' metaclass makes it anyway (and its stubs say)
+    def analyse_text(text: str) -> float:
         """A file that starts (after comments) with a gpdsl declaration."""
         m = re.match(r"(?:\s+|#[^\n]*)*(creature|controller|sequence)\s+%s\s*(\{|for\b)" % NAME,
                      text)
