@@ -19,6 +19,7 @@ import difflib
 import importlib
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 from gpdsl.console import (
     exit_code, fault_line, interruption, os_fault, report, seconds_arg, signals_handled,
@@ -171,11 +172,11 @@ class _Parser(argparse.ArgumentParser):
     "did you mean --generations?", never a silent ``--generations 3`` (nor, once
     another option starting so is added, a different run)."""
 
-    def __init__(self, *args: object, **kwargs: object) -> None:
+    def __init__(self, *args: Any, **kwargs: Any) -> None:  # ArgumentParser's
         kwargs.setdefault("allow_abbrev", False)
-        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+        super().__init__(*args, **kwargs)
         #: The subcommands' parsers, by name (the top-level parser's only).
-        self.commands: dict[str, argparse.ArgumentParser] = {}
+        self.commands: dict[str, _Parser] = {}
 
     def unrecognized(self, extra: Sequence[str]) -> str:
         """The error for arguments none of this parser's options took."""

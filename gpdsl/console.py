@@ -40,7 +40,7 @@ import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from decimal import ROUND_HALF_UP, Context, Decimal
-from typing import Any
+from typing import Any, TextIO
 
 from gpdsl.errors import DslError
 
@@ -75,7 +75,7 @@ def use_color(stream: object) -> bool:
     return bool(getattr(stream, "isatty", lambda: False)())
 
 
-def report(err: DslError, stream: object = None) -> None:
+def report(err: DslError, stream: TextIO | None = None) -> None:
     """Print every error of ``err`` to ``stream`` (stderr by default)."""
     out = stream or sys.stderr
     color = use_color(out)
@@ -85,7 +85,7 @@ def report(err: DslError, stream: object = None) -> None:
             head, _, rest = text.partition("\n")
             head = head.replace(": error:", ": \x1b[1;31merror\x1b[0m:", 1)
             text = f"\x1b[1m{head}\x1b[0m" + ("\n" + rest if rest else "")
-        print(text, file=out)  # type: ignore[arg-type]
+        print(text, file=out)
 
 
 def cm(value: float, *, grouping: bool = True) -> str:
