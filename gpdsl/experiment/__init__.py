@@ -7,14 +7,24 @@ with statistics (``gpdsl experiment``).
 * :mod:`gpdsl.experiment.summary`: ``summary.json``, ``summary.md``, ``summary.html``.
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
 from gpdsl.experiment.spec import Experiment, ExperimentError, load_experiment, parse_experiment
+
+if TYPE_CHECKING:
+    import concurrent.futures as cf
+    from pathlib import Path
 
 __all__ = ["Experiment", "ExperimentError", "load_experiment", "parse_experiment",
            "run_experiment"]
 
 
-def run_experiment(path, *, out=None, workers=None, executor=None, parallel=None,
-                   progress=False, audit=True):  # type: ignore[no-untyped-def]
+def run_experiment(path: str | Path, *, out: str | Path | None = None,
+                   workers: int | None = None, executor: str | cf.Executor | None = None,
+                   parallel: int | None = None, progress: bool = False,
+                   audit: bool = True) -> dict[str, Any]:
     """Run (or finish) the experiment in the TOML file ``path`` and write its
     summary; returns the summary dict (see :mod:`gpdsl.experiment.summary`)."""
     from gpdsl.experiment.grid import GridReporter, NullGridReporter, run_grid

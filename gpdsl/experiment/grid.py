@@ -246,6 +246,7 @@ def run_grid(exp: Experiment, *, workers: int | None = None,
             pool = process_pool(n)
             owned = lambda: pool.shutdown(wait=True, cancel_futures=True)  # noqa: E731
     else:
+        assert isinstance(executor, str)  # neither None nor "process": a dask:// address
         pool, n, _, owned = connect_dask(executor)
     stop = threading.Event()
     try:

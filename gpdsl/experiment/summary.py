@@ -165,7 +165,7 @@ def summarize(exp: Experiment, *, audit: bool = True) -> dict[str, Any]:
         if data is not None:
             by_cell.setdefault((spec.config.name, spec.creature.name), []).append(data)
     for ref in exp.creatures:
-        cells = []
+        cells: list[dict[str, Any]] = []
         for cfg in exp.configs:
             runs = by_cell.get((cfg.name, ref.name), [])
             if not runs:
