@@ -122,7 +122,8 @@ def _check_creature(c: A.Creature, err: _Errors) -> None:
                 owner.pos)
         return None
 
-    def nonneg(owner: A.NamedPart, key: str, value: float | None, strict: bool = False) -> None:
+    def nonneg(owner: A.NamedPart, key: str, value: float | None,
+               strict: bool = False) -> None:
         if value is None:
             return
         bad = not math.isfinite(value) or (value <= 0 if strict else value < 0)
@@ -294,7 +295,8 @@ def _check_expr(tree: A.Expr, creature: A.Creature, err: _Errors,
                 err.add(f"unknown binary operator {node.op!r}", where(node))
                 return None
             want = node.operand_type
-            for side, k, child in (("left", known[0], node.left), ("right", known[1], node.right)):
+            for side, k, child in (("left", known[0], node.left),
+                                   ("right", known[1], node.right)):
                 if k is not want:
                     err.add(f"'{node.op}' expects {want.value} operands, found {k.value} "
                             f"on the {side}", where(child), where(node))

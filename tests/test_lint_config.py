@@ -59,10 +59,11 @@ def test_ci_runs_ruff_then_mypy_before_the_tests() -> None:
 
 
 def test_type_ignores_only_go_down() -> None:
-    found = {p.relative_to(ROOT).as_posix(): p.read_text(encoding="utf-8").count("type: ignore")
+    found = {p.relative_to(ROOT).as_posix():
+             p.read_text(encoding="utf-8").count("type: ignore")
              for p in sorted((ROOT / "gpdsl").rglob("*.py"))}
     count = sum(found.values())
     where = {path: n for path, n in found.items() if n}
     assert count <= MAX_TYPE_IGNORES, (
-        f"{count} '# type: ignore' comments in gpdsl/, at most {MAX_TYPE_IGNORES} allowed: "
-        f"{where}")
+        f"{count} '# type: ignore' comments in gpdsl/, at most {MAX_TYPE_IGNORES} "
+        f"allowed: {where}")

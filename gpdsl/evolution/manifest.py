@@ -353,7 +353,8 @@ def verified_checkpoint(root: Path, label: str) -> dict[str, Any] | None:
         if _read(path) != before:
             continue
         damage = damage_error(root, damages, checkpoint["generation"])
-        out = DamagedRunError(f"the run is damaged: {damage.message}", damage.filename, 0, 0)
+        out = DamagedRunError(f"the run is damaged: {damage.message}", damage.filename,
+                              0, 0)
         out.others = damage.others
         raise out
     raise R.RunError("its checkpoint kept changing while it was read; try again", label, 0, 0)

@@ -422,8 +422,8 @@ def _parse(text: str, path: Path, out: str | Path | None) -> Experiment:
     if not isinstance(baselines, list) or not all(isinstance(b, str) for b in baselines):
         raise _error(path, "baselines must be a list of controller names")
     for b in baselines:
-        if not any(isinstance(baseline := r.module.find(b), (A.Controller, A.Sequence)) and
-                   baseline.creature == r.name for r in creatures):
+        if not any(isinstance(baseline := r.module.find(b), (A.Controller, A.Sequence))
+                   and baseline.creature == r.name for r in creatures):
             raise _error(path, f"baseline {b!r} is no controller of the experiment's "
                                "creatures")
     name = data.get("name", path.stem)

@@ -53,8 +53,9 @@ __all__ = ["Item", "complete"]
 #: Sensors offered where an expression may start (azimuth is a type error in 2D).
 _SENSORS = ("contact", "angle", "elevation")
 #: Part kinds by their keyword's terminal.
-_PART_OF: dict[str, type[A.NamedPart]] = {"BONE": A.Bone, "JOINT": A.Joint, "SPRING": A.Spring, "CLAW": A.Claw,
-            "ANGULAR": A.AngularSpring, "MOTOR": A.Motor}
+_PART_OF: dict[str, type[A.NamedPart]] = {
+    "BONE": A.Bone, "JOINT": A.Joint, "SPRING": A.Spring, "CLAW": A.Claw,
+    "ANGULAR": A.AngularSpring, "MOTOR": A.Motor}
 #: Tokens that end an expression: after one on an earlier line, a new assignment
 #: may start (used when the declaration does not parse up to the cursor).
 _ENDS_EXPR = frozenset({"NUMBER", "RPAR", "TRUE", "FALSE", "TIME"})

@@ -171,7 +171,8 @@ class _Builder:
                                           if not isinstance(p, A.Setting)}
 
     # --- tokens by position -------------------------------------------------------
-    def tok(self, pos: Pos | None, ahead: int = 0, typ: str = "NAME", value: str | None = None):
+    def tok(self, pos: Pos | None, ahead: int = 0, typ: str = "NAME",
+            value: str | None = None):
         """The token ``ahead`` places after the one where ``pos`` starts, if it has
         type ``typ`` (and text ``value``)."""
         s = span_of(pos)

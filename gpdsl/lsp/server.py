@@ -210,7 +210,9 @@ class GpdslServer(LanguageServer):
     # --- positions ----------------------------------------------------------------------
     def _encoding(self) -> str:
         enc = self.workspace.position_encoding
-        return str(enc.value if isinstance(enc, T.PositionEncodingKind) else enc or "utf-16")
+        if isinstance(enc, T.PositionEncodingKind):
+            return str(enc.value)
+        return str(enc or "utf-16")
 
     def positions(self, lines: Lines) -> Positions:
         """The converter for one text (kept while the text is current: building it

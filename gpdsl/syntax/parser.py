@@ -118,7 +118,8 @@ class _Located(Exception):
         self.pos = pos
 
 
-def _fail(message: str, pos: Pos | None, cls: type[DslError] = DslSyntaxError) -> NoReturn:
+def _fail(message: str, pos: Pos | None,
+          cls: type[DslError] = DslSyntaxError) -> NoReturn:
     raise _Located(cls, message, pos)
 
 

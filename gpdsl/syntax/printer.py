@@ -430,7 +430,8 @@ def _part_lines(p: A.Part, width: int, indent: str = INDENT) -> list[str]:
     return _fill(_part_units(p), indent, width)
 
 
-def _with_comments(stmt: A.Part | A.Assign | A.Let, lines: list[str], indent: str) -> list[str]:
+def _with_comments(stmt: A.Part | A.Assign | A.Let, lines: list[str],
+                   indent: str) -> list[str]:
     out = [indent + c for c in stmt.leading]
     out.extend(lines)
     if stmt.trailing:

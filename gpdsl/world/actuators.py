@@ -139,7 +139,8 @@ class AngularActuator:
     def make(cls, world: B.World, part: A.AngularSpring) -> AngularActuator:
         ji = world.joint_index[part.joint]
         j = world.joints[ji]
-        contracted, relaxed, stretched = (float(v) for v in (part.angles or B.ANGULAR_ANGLES))
+        contracted, relaxed, stretched = (
+            float(v) for v in (part.angles or B.ANGULAR_ANGLES))
         angles = (contracted, relaxed, stretched)
         stiffness = part.stiffness if part.stiffness is not None else B.ANGULAR_STIFFNESS
         a, b = world.bones[j.a].body, world.bones[j.b].body
