@@ -7,7 +7,6 @@ a controller once, exactly as :func:`gpdsl.evaluate` does (the same result, bit
 for bit), and records at every control tick:
 
 * ``t``: the simulated time of the tick (seconds);
-* ``states``: each active component's state, by name;
 * ``held``: the claws pinned to the floor when the tick came (before it
   changed anything: a claw the tick releases was holding up to it);
 * ``sensors``: each sensor the controller reads, as written (``angle(fl_hip)``),
@@ -62,8 +61,8 @@ class Tick:
     sensors: dict[str, float | bool]
     op: str | None
     com: tuple[float, float]
+    #: No bone on the floor at the tick (the account reads the frames instead).
     airborne: bool
-    at_limit: tuple[str, ...]
 
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {"t": self.t, "states": self.states, "held": list(self.held)}
@@ -177,12 +176,8 @@ def trace(creature: A.Creature, controller: A.Controller | A.Sequence,
     acts = world.actuators
     claws = tuple((a.name, a) for a in acts if isinstance(a, ClawActuator))
     bones = tuple((b.body, b.local_end, b.radius, b.mass) for b in world.bones)
-    limited = []
-    for part in creature.parts(A.Joint):
-        if part.limit is not None:
-            j = world.joints[world.joint_index[part.name]]
-            limited.append((part.name, world.bones[j.a].body, world.bones[j.b].body,
-                            part.limit))
+    limited = [(part.name, world.joints[world.joint_index[part.name]], part.limit)
+               for part in creature.parts(A.Joint) if part.limit is not None]
     labels: tuple[str, ...] = ()
     compiled = None
     read = None
@@ -216,28 +211,24 @@ def trace(creature: A.Creature, controller: A.Controller | A.Sequence,
             m += bm
             if touches(p.y, body.angle, end, r):
                 airborne = False
-        at = [name for name, a, b, limit in limited
-              if _at_limit(b.angle - a.angle, limit)]
         played = None
         if table is not None and op is not None:
             played = table.name(codes[op])
         held, sensors = seen
         out.ticks.append(Tick(
             i * dt, {c: A.STATES[a.kind][a.state] for c, a in zip(components, acts)},
-            held, sensors, played, (x / m, y / m), airborne, tuple(at)))
+            held, sensors, played, (x / m, y / m), airborne))
 
     # The trajectory only reads the world: the result is the same without it.
     played = simulate(world, controller, compiled=compiled, seconds=seconds,
                       strict=strict, on_tick=tick, trajectory=True)
     assert played.trajectory is not None
     names = [c["name"] for c in played.trajectory["components"]]
-    joints = [(name, world.joints[world.joint_index[name]], lohi)
-              for name, _, _, lohi in limited]
     for f in played.trajectory["frames"]:
         poses = f["bones"]
         air = not any(touches(y, a, end, r)
                       for (_, y, a), (_, end, r, _) in zip(poses, bones))
-        at = frozenset(name for name, j, limit in joints
+        at = frozenset(name for name, j, limit in limited
                        if _at_limit(poses[j.b][2] - poses[j.a][2], limit))
         out.frames.append((frozenset(names[i] for i in f["held"]), air, at))
     out.result = dataclasses.replace(played, trajectory=None)
