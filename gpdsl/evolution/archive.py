@@ -73,6 +73,8 @@ class Archive:
         self._grid = GridArchive(solution_dim=1, dims=list(CELLS),
                                  ranges=list(RANGES), solution_dtype=np.int64)
         self._members: dict[int, Elite] = {}
+        # In cell order, what pick() draws from: kept, not sorted per parent.
+        self._in_cells: list[Elite] = []
         self._next = 0
 
     def __len__(self) -> int:
@@ -100,6 +102,7 @@ class Archive:
             sid = int(sid)
             members[sid] = self._members[sid] if sid in self._members else new[sid]
         self._members = members
+        self._in_cells = sorted(members.values(), key=lambda e: e.cell)
 
     def offer(self, individuals: Sequence[Individual], generation: int) -> int:
         """Offer evaluated individuals (valid, with measures); returns how many
@@ -117,11 +120,11 @@ class Archive:
 
     def elites(self) -> list[Elite]:
         """The elites in the order of their cells."""
-        return sorted(self._members.values(), key=lambda e: e.cell)
+        return list(self._in_cells)
 
     def pick(self, rng: np.random.Generator) -> Individual:
         """An elite drawn uniformly (one draw of ``rng``)."""
-        elites = self.elites()
+        elites = self._in_cells
         return elites[int(rng.integers(len(elites)))].individual
 
     # -- the checkpoint -------------------------------------------------------------
