@@ -49,13 +49,6 @@ def section(title: str, page: str | None = None) -> str:
     return found[0][1]
 
 
-def page_of(title: str) -> str:
-    """The page whose heading is ``title``."""
-    names = [n for n, t in PAGES.items() if any(h == title for _, _, h in _headings(t))]
-    assert len(names) == 1, (title, names)
-    return names[0]
-
-
 def blocks(text: str, lang: str) -> list[str]:
     return re.findall(rf"```{lang}\n(.*?)```", text, flags=re.S)
 
@@ -67,13 +60,17 @@ def all_blocks(lang: str, *, skip: tuple[str, ...] = ()) -> list[tuple[str, str]
             for i, block in enumerate(blocks(text, lang))]
 
 
+def block_commands(block: str) -> list[list[str]]:
+    """The words after ``gpdsl`` of each command of one sh block."""
+    out = []
+    for line in block.splitlines():
+        for part in line.split("#")[0].split("&&"):
+            words = shlex.split(part)
+            if words and words[0] == "gpdsl":
+                out.append(words[1:])
+    return out
+
+
 def gpdsl_commands(text: str) -> list[list[str]]:
     """The words after ``gpdsl`` of each command in ``text``'s sh blocks."""
-    out = []
-    for block in blocks(text, "sh"):
-        for line in block.splitlines():
-            for part in line.split("#")[0].split("&&"):
-                words = shlex.split(part)
-                if words and words[0] == "gpdsl":
-                    out.append(words[1:])
-    return out
+    return [words for block in blocks(text, "sh") for words in block_commands(block)]

@@ -30,10 +30,6 @@ from tests.test_lint import INCHWORM
 TUTORIAL = "docs/tutorial.md"
 
 
-def _section(title: str) -> str:
-    return section(title)
-
-
 def _setup() -> str:
     """The README's set-up section (the site's home page has one of its own)."""
     return section("Set up and run", "README.md")
@@ -157,17 +153,17 @@ def test_every_option_of_every_command_is_in_its_readme_table_and_back(name: str
 
 
 def test_every_experiment_option_is_documented() -> None:
-    text = _section("Running experiments") + _section("Command line")
+    text = section("Running experiments") + section("Command line")
     missing = {f for f in _flags(_subparser("experiment")) if f not in text}
     assert missing == set()
 
 
 def test_the_documented_experiment_file_is_the_help_example() -> None:
-    assert _blocks(_section("Running experiments"), "toml") == [EXAMPLE]
+    assert _blocks(section("Running experiments"), "toml") == [EXAMPLE]
 
 
-def test_every_subcommand_is_in_the_command_line_section() -> None:
-    listed = set(re.findall(r"^gpdsl (\w+)", _section("Command line"), flags=re.M))
+def test_every_subcommand_is_in_the_command_linesection() -> None:
+    listed = set(re.findall(r"^gpdsl (\w+)", section("Command line"), flags=re.M))
     sub = next(a for a in build_parser()._actions
                if isinstance(a, argparse._SubParsersAction))
     assert listed == set(sub.choices)
@@ -192,13 +188,13 @@ def gpdsl_parse(text: str, name: str):
 
 
 def _language_example() -> str:
-    return _blocks(_section("The language"), "gp")[0]
+    return _blocks(section("The language"), "gp")[0]
 
 
 def test_the_language_example_walks_as_quoted(tmp_path: Path, monkeypatch, capsys) -> None:
     monkeypatch.chdir(tmp_path)
     (tmp_path / "inchworm.gp").write_text(_language_example())
-    text = " ".join(_section("The language").split())
+    text = " ".join(section("The language").split())
     quoted = re.findall(r"`gpdsl run (inchworm\.gp:\w+)` (?:\w+ )?([\d,.]+) cm", text)
     assert len(quoted) == 2
     for spec, distance in quoted:
@@ -217,11 +213,11 @@ def test_the_quoted_warning_is_what_check_prints(tmp_path: Path, monkeypatch, ca
     (tmp_path / "flat.gp").write_text(FLAT)
     assert main(["check", "flat.gp"]) == 0
     out, err = capsys.readouterr()
-    quoted = next(b for b in _blocks(_section("The language"), "text") if "warning:" in b)
+    quoted = next(b for b in _blocks(section("The language"), "text") if "warning:" in b)
     for line in quoted.splitlines():
         assert line in err.splitlines()
     summary = re.search(r"\(`(\d file\(s\) ok, \d warnings)`\)",
-                        " ".join(_section("The language").split())).group(1)
+                        " ".join(section("The language").split())).group(1)
     assert summary in out
 
 
@@ -285,7 +281,7 @@ def test_the_quoted_diagnostic_is_what_check_prints(tmp_path: Path, monkeypatch,
                                                                         "front_left")))
     assert main(["check", "walker.gp"]) == 1
     err = capsys.readouterr().err
-    quoted = next(b for b in _blocks(_section("Command line"), "text") if "error:" in b)
+    quoted = next(b for b in _blocks(section("Command line"), "text") if "error:" in b)
     assert err == quoted
 
 

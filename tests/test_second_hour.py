@@ -93,7 +93,7 @@ def test_a_sequence_runs_run_json_records_only_what_a_sequence_run_reads(
     old = tmp_path / "old"
     assert main([*argv[:-1], str(old), "-q"]) == 0
     run = json.loads((old / "run.json").read_text())
-    run["options"] = Options(**{k: v for k, v in run["options"].items()}).to_json()
+    run["options"] = Options.from_json(run["options"], "sequence").to_json()
     assert set(run["options"]) > set(options)
     (old / "run.json").write_text(R.dumps(run) + "\n")
     (old / "checkpoint.json").unlink()  # the checkpoint vouched for the other bytes

@@ -11,7 +11,7 @@ import re
 from pathlib import Path
 
 from gpdsl.cli import main
-from tests.docs_support import PAGES, gpdsl_commands
+from tests.docs_support import PAGES, block_commands, gpdsl_commands
 
 PAGE = PAGES["docs/tutorial.md"]
 
@@ -58,7 +58,7 @@ def test_the_tutorial_runs_as_written(tmp_path: Path, monkeypatch, capsys) -> No
             assert saved is not None
             saved.write_text(_apply(body, saved.read_text(encoding="utf-8")), encoding="utf-8")
         elif lang == "sh":
-            for words in gpdsl_commands(f"```sh\n{body}```"):
+            for words in block_commands(body):
                 capsys.readouterr()
                 code = main(words)
                 out, err = capsys.readouterr()
