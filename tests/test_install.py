@@ -125,6 +125,34 @@ def test_an_installed_wheel_ships_the_examples_and_the_readmes_python_works(
     assert Path(first[0]).resolve().is_relative_to(site.resolve()) and first[1] == "trot"
 
 
+def test_the_tour_notebook_runs_from_an_installed_wheel(wheel: Path, tmp_path: Path,
+                                                       monkeypatch) -> None:
+    """Issue 19's "Done when": docs/tour.ipynb, executed by nbclient in a real
+    kernel whose gpdsl is the installed wheel (first on its path), from a folder
+    away from any checkout: every cell runs."""
+    import nbclient
+    import nbformat
+
+    site = tmp_path / "site"
+    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps",
+                    "--target", str(site), str(wheel)], check=True, timeout=300,
+                   capture_output=True)
+    away = tmp_path / "away"
+    away.mkdir()
+    monkeypatch.setenv("PYTHONPATH", str(site))  # the kernel inherits it
+    nb = nbformat.reads((ROOT / "docs" / "tour.ipynb").read_text(encoding="utf-8"),
+                        as_version=4)
+    nb.cells.insert(0, nbformat.v4.new_code_cell("import gpdsl; print(gpdsl.__file__)"))
+    nbclient.NotebookClient(nb, timeout=180, kernel_name="python3",
+                            resources={"metadata": {"path": str(away)}}).execute()
+    for cell in nb.cells:
+        for out in cell.get("outputs", []):
+            assert out.get("output_type") != "error", out
+    where = nb.cells[0].outputs[0]["text"].strip()
+    assert Path(where).resolve().is_relative_to(site.resolve()), where
+    assert not os.listdir(away)  # the tour worked in a folder of its own
+
+
 def test_pygmentize_highlights_gpdsl_from_a_fresh_venv(wheel: Path, tmp_path: Path) -> None:
     """The ``pygments.lexers`` entry point works after a plain ``pip install``: a
     fresh venv with only the wheel and what importing the lexer needs (Pygments
